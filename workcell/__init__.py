@@ -1,0 +1,1 @@
+"""The simulated surgical workcell: MuJoCo model runtime, Phantom inputs, sensors, recordings."""

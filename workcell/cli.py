@@ -1,0 +1,100 @@
+"""The `workcell` command line: sessions, recordings, replay.
+
+    workcell session              run and record the headless scripted session (main job)
+    workcell replay FILE          re-run a recording from its input, report the deviation
+    workcell info FILE            summarize a recording
+    workcell export FILE --csv    recording samples to CSV
+    workcell import CSV... --out  CSV trajectories to recordings
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+
+from workcell.exceptions import WorkcellError
+from workcell.recording import RecordingError, load_recording
+from workcell.recording.commands import add_recording_commands
+
+DEFAULT_RECORDINGS = Path("recordings")
+
+
+def _run_session(args: argparse.Namespace) -> int:
+    from workcell.headless import run_headless_session
+
+    result = run_headless_session(
+        args.out, seed=args.seed, tremor_m=args.tremor_mm * 1e-3, operator=args.operator,
+        duration_s=args.duration,
+    )
+    rtf = result.duration_s / max(result.wall_s, 1e-9)
+    print(
+        f"recorded {result.duration_s:.1f} s of simulation in {result.wall_s:.1f} s wall "
+        f"(real-time factor {rtf:.2f}); grasped thread lifted {result.lifted_m * 1e3:.1f} mm"
+    )
+    if result.events:
+        print(f"refused or clamped inputs: {result.events}")
+    print(f"recording written to {result.path}")
+    return 0
+
+
+def _run_replay(args: argparse.Namespace) -> int:
+    from workcell.replay import replay_recording
+
+    report = replay_recording(load_recording(args.file), allow_other_model=args.allow_other_model)
+    if args.json:
+        print(json.dumps({**asdict(report), "identical": report.identical}))
+    else:
+        print(
+            f"replayed {report.duration_s:.2f} s ({report.samples_compared} samples): largest "
+            f"deviation {report.max_position_error_m:.3g} m in tip position, "
+            f"{report.max_quat_error:.3g} in orientation, {report.max_force_error_n:.3g} N in "
+            f"force, {report.max_grip_error:.3g} in grip"
+            + (" - identical" if report.identical else "")
+        )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="workcell",
+        description="Simulated surgical workcell: record, inspect and replay demonstrations.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    session = sub.add_parser(
+        "session", help="run and record the headless scripted session (grasp and lift)"
+    )
+    session.add_argument("--out", type=Path, default=DEFAULT_RECORDINGS, help="folder to write into")
+    session.add_argument("--seed", type=int, default=0, help="varies the path; seeds the tremor")
+    session.add_argument("--tremor-mm", type=float, default=0.2, help="RMS tremor, millimetres")
+    session.add_argument("--operator", default="scripted", help="operator name in the metadata")
+    session.add_argument("--duration", type=float, default=None, help="seconds of simulation")
+    session.set_defaults(func=_run_session)
+
+    replay = sub.add_parser("replay", help="re-run a recording from its input; report deviation")
+    replay.add_argument("file", help="a .mcap recording made by a session")
+    replay.add_argument("--json", action="store_true", help="print one JSON object")
+    replay.add_argument(
+        "--allow-other-model", action="store_true", help="replay even if the model changed"
+    )
+    replay.set_defaults(func=_run_replay)
+
+    add_recording_commands(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (WorkcellError, RecordingError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

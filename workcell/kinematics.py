@@ -1,0 +1,95 @@
+"""Closed-form kinematics of one remote-centre-of-motion instrument.
+
+Joint chain (see models/instrument.xml): R_tip = R_base Ry(yaw) Rx(pitch) Rz(roll) Rx(wp) Ry(wy);
+the wrist point sits `insertion` metres from the trocar along the shaft; the tip site is a fixed
+offset beyond the wrist in the tip frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+ROLL, WRIST_PITCH, WRIST_YAW = 3, 4, 5
+JOINT_MARGIN = 1e-3  # rad or m kept inside each joint range, so targets never press a stop
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+@dataclass(frozen=True)
+class InstrumentGeometry:
+    """Fixed geometry of one arm, read from the compiled model.
+
+    trocar: (3,) world position of the remote centre, metres.
+    base_rotation: (3, 3) world-from-base rotation; base +z points along the shaft at zero angles.
+    tip_offset: (3,) tip site position in the wrist frame, metres.
+    joint_ranges: (6, 2) lower/upper limits of yaw, pitch, insertion (m), roll, wrist pitch, yaw.
+    """
+
+    trocar: np.ndarray
+    base_rotation: np.ndarray
+    tip_offset: np.ndarray
+    joint_ranges: np.ndarray
+
+
+@dataclass(frozen=True)
+class IkResult:
+    """Joint targets for a tip pose, and whether any limit changed them."""
+
+    joints: np.ndarray  # (6,) rad, except insertion in metres
+    limited: bool
+    limited_joints: tuple[int, ...]
+
+
+def forward(geom: InstrumentGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tip position (3,) metres and world-from-tip rotation (3, 3) for joints q (6,)."""
+    r_shaft = geom.base_rotation @ rot_y(q[0]) @ rot_x(q[1])
+    wrist = geom.trocar + r_shaft[:, 2] * q[2]
+    r_tip = r_shaft @ rot_z(q[3]) @ rot_x(q[4]) @ rot_y(q[5])
+    return wrist + r_tip @ geom.tip_offset, r_tip
+
+
+def inverse(
+    geom: InstrumentGeometry,
+    tip_pos: np.ndarray,
+    tip_rot: np.ndarray,
+    *,
+    previous_roll: float = 0.0,
+) -> IkResult:
+    """Joint targets placing the tip at `tip_pos` (metres) with rotation `tip_rot` (3, 3).
+
+    Joints outside their ranges are clamped (the returned flag says so). Roll is taken as the
+    equivalent angle nearest to `previous_roll`, so the shaft never spins through 2 pi.
+    """
+    wrist = tip_pos - tip_rot @ geom.tip_offset
+    v = geom.base_rotation.T @ (wrist - geom.trocar)
+    insertion = float(np.linalg.norm(v))
+    u = v / max(insertion, 1e-9)
+    pitch = -np.arcsin(np.clip(u[1], -1.0, 1.0))
+    yaw = np.arctan2(u[0], u[2])
+    r_shaft = geom.base_rotation @ rot_y(yaw) @ rot_x(pitch)
+    m = r_shaft.T @ tip_rot  # = Rz(roll) Rx(wp) Ry(wy)
+    wrist_pitch = np.arcsin(np.clip(m[2, 1], -1.0, 1.0))
+    roll = np.arctan2(-m[0, 1], m[1, 1])
+    wrist_yaw = np.arctan2(-m[2, 0], m[2, 2])
+    roll += 2 * np.pi * np.round((previous_roll - roll) / (2 * np.pi))
+    q = np.array([yaw, pitch, insertion, roll, wrist_pitch, wrist_yaw])
+    lo = geom.joint_ranges[:, 0] + JOINT_MARGIN
+    hi = geom.joint_ranges[:, 1] - JOINT_MARGIN
+    clamped = np.clip(q, lo, hi)
+    limited = tuple(int(i) for i in np.flatnonzero(np.abs(clamped - q) > 1e-12))
+    return IkResult(joints=clamped, limited=bool(limited), limited_joints=limited)
