@@ -1,10 +1,10 @@
 """The `workcell` command line: sessions, recordings, replay.
 
-    workcell session              run and record the headless scripted session (main job)
-    workcell replay FILE          re-run a recording from its input, report the deviation
-    workcell info FILE            summarize a recording
-    workcell export FILE --csv    recording samples to CSV
-    workcell import CSV... --out  CSV trajectories to recordings
+workcell session              run and record the headless scripted session (main job)
+workcell replay FILE          re-run a recording from its input, report the deviation
+workcell info FILE            summarize a recording
+workcell export FILE --csv    recording samples to CSV
+workcell import CSV... --out  CSV trajectories to recordings
 """
 
 from __future__ import annotations
@@ -27,7 +27,10 @@ def _run_session(args: argparse.Namespace) -> int:
     from workcell.headless import run_headless_session
 
     result = run_headless_session(
-        args.out, seed=args.seed, tremor_m=args.tremor_mm * 1e-3, operator=args.operator,
+        args.out,
+        seed=args.seed,
+        tremor_m=args.tremor_mm * 1e-3,
+        operator=args.operator,
         duration_s=args.duration,
     )
     rtf = result.duration_s / max(result.wall_s, 1e-9)
@@ -68,7 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     session = sub.add_parser(
         "session", help="run and record the headless scripted session (grasp and lift)"
     )
-    session.add_argument("--out", type=Path, default=DEFAULT_RECORDINGS, help="folder to write into")
+    session.add_argument(
+        "--out", type=Path, default=DEFAULT_RECORDINGS, help="folder to write into"
+    )
     session.add_argument("--seed", type=int, default=0, help="varies the path; seeds the tremor")
     session.add_argument("--tremor-mm", type=float, default=0.2, help="RMS tremor, millimetres")
     session.add_argument("--operator", default="scripted", help="operator name in the metadata")

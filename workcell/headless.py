@@ -37,7 +37,9 @@ class SessionResult:
 
 def grasp_and_lift_paths(workcell: Workcell, *, rng: np.random.Generator) -> dict[str, TipPath]:
     """Tip paths for both arms; small random offsets make every seed a little different."""
-    bead = mujoco.mj_name2id(workcell.model, mujoco.mjtObj.mjOBJ_BODY, f"thread/bead{GRASP_BEAD}_link")
+    bead = mujoco.mj_name2id(
+        workcell.model, mujoco.mjtObj.mjOBJ_BODY, f"thread/bead{GRASP_BEAD}_link"
+    )
     target = workcell.data.xpos[bead].copy()
     home_pos, home_quat = workcell.tip_pose("left")
     down = tuple(JAWS_DOWN_WXYZ)
@@ -90,7 +92,9 @@ def run_headless_session(
     }
     session = TeleopSession(workcell, devices, settings=settings)
     duration = duration_s if duration_s is not None else paths["left"].end_time + 0.4
-    bead = mujoco.mj_name2id(workcell.model, mujoco.mjtObj.mjOBJ_BODY, f"thread/bead{GRASP_BEAD}_link")
+    bead = mujoco.mj_name2id(
+        workcell.model, mujoco.mjtObj.mjOBJ_BODY, f"thread/bead{GRASP_BEAD}_link"
+    )
     start_z = float(workcell.data.xpos[bead][2])
     peak_z = start_z
     wall0 = datetime.now(UTC)

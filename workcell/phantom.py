@@ -41,9 +41,7 @@ class PhantomSample:
 
     def as_row(self) -> np.ndarray:
         """(9,) position, quat, button, clutch: the per-arm layout of the `input` channel."""
-        return np.concatenate(
-            [self.position, self.quat, [float(self.button), float(self.clutch)]]
-        )
+        return np.concatenate([self.position, self.quat, [float(self.button), float(self.clutch)]])
 
     @classmethod
     def from_row(cls, row: npt.ArrayLike) -> PhantomSample:
@@ -76,7 +74,9 @@ class ReplaySource:
         self._t = np.asarray(t, dtype=float)
         self._rows = np.asarray(rows, dtype=float)
         if self._rows.ndim != 2 or self._rows.shape != (len(self._t), 9):
-            raise InputError(f"replay input has shape {self._rows.shape}, expected ({len(self._t)}, 9)")
+            raise InputError(
+                f"replay input has shape {self._rows.shape}, expected ({len(self._t)}, 9)"
+            )
 
     @property
     def end_time(self) -> float:
@@ -137,7 +137,10 @@ class Tremor:
         if not np.isfinite(self.amplitude_m) or self.amplitude_m < 0:
             raise InputError(f"tremor amplitude {self.amplitude_m} m must be finite and >= 0")
         rng = np.random.default_rng(self.seed)
-        self._freqs = rng.uniform(*TREMOR_BAND_HZ, size=(3, 3))
+        # one sinusoid in each third of the band, so they beat fast and the RMS holds over ~1 s
+        lo, hi = TREMOR_BAND_HZ
+        edges = np.linspace(lo, hi, 4)
+        self._freqs = rng.uniform(edges[:-1], edges[1:], size=(3, 3))
         self._phases = rng.uniform(0.0, 2 * np.pi, size=(3, 3))
         weights = rng.uniform(0.5, 1.0, size=(3, 3))
         # RMS of a sum of sinusoids: sqrt(sum(w^2) / 2)

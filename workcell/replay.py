@@ -97,7 +97,9 @@ def replay_recording(
     return _compare(samples.rows, samples.spec, collector.table("samples"), start, matches)
 
 
-def _compare(recorded: np.ndarray, spec, replayed: np.ndarray, start: float, matches: bool) -> ReplayReport:  # type: ignore[no-untyped-def]
+def _compare(
+    recorded: np.ndarray, spec, replayed: np.ndarray, start: float, matches: bool
+) -> ReplayReport:  # type: ignore[no-untyped-def]
     rec = recorded[recorded[:, 0] >= start - 1e-9]
     n = min(len(rec), len(replayed))
     rec, rep = rec[:n], replayed[:n]

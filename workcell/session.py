@@ -78,8 +78,7 @@ class TeleopSession:
     def controller_vector(self) -> np.ndarray:
         """(CONTROLLER_WIDTH,) workcell controller state then each arm's teleop state."""
         return np.concatenate(
-            [self.workcell.controller_state()]
-            + [self.teleops[a].state_vector() for a in ARMS]
+            [self.workcell.controller_state()] + [self.teleops[a].state_vector() for a in ARMS]
         )
 
     def restore(self, state: np.ndarray, controller: np.ndarray) -> None:
@@ -98,7 +97,9 @@ class TeleopSession:
         wc = self.workcell
         t = wc.time
         if self.sink is not None and self.tick_index % STATE_EVERY == 0:
-            self.sink.append("state", np.concatenate([[t], wc.get_state(), self.controller_vector()]))
+            self.sink.append(
+                "state", np.concatenate([[t], wc.get_state(), self.controller_vector()])
+            )
         input_parts: list[np.ndarray] = [np.array([t])]
         for arm in ARMS:
             sample = self.devices[arm].read(t)

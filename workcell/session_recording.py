@@ -47,8 +47,12 @@ def open_session_recording(
         operator=operator,
         seed=seed,
         model_sha256=model_sha256(wc.scene_path),
-        rates={"pose_hz": PHANTOM_HZ, "force_hz": FORCE_HZ, "record_hz": record_hz,
-               "state_hz": state_hz},
+        rates={
+            "pose_hz": PHANTOM_HZ,
+            "force_hz": FORCE_HZ,
+            "record_hz": record_hz,
+            "state_hz": state_hz,
+        },
         labels=labels or {},
         settings=all_settings,
     )

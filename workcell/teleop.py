@@ -97,7 +97,10 @@ class ArmTeleop:
                     self._engaged = True
                 delta = DEVICE_TO_WORLD @ (sample.position - self._anchor_device_pos)
                 wanted = self._anchor_tip_pos + self.settings.scale * delta
-                lo, hi = np.asarray(self.settings.workspace_min), np.asarray(self.settings.workspace_max)
+                lo, hi = (
+                    np.asarray(self.settings.workspace_min),
+                    np.asarray(self.settings.workspace_max),
+                )
                 self.tip_position = np.clip(wanted, lo, hi)
                 clamped = bool(np.any(self.tip_position != wanted))
                 turn = DEVICE_TO_WORLD @ device_rot @ self._anchor_device_rot.T @ DEVICE_TO_WORLD.T

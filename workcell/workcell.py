@@ -185,7 +185,9 @@ class Workcell:
             for arm, ix in self.arms.items():
                 ctrl = self._controllers[arm]
                 goal = JAW_SQUEEZE if ctrl.grip_closed else JAW_OPEN
-                ctrl.jaw_target += float(np.clip(goal - ctrl.jaw_target, -JAW_SPEED * dt, JAW_SPEED * dt))
+                ctrl.jaw_target += float(
+                    np.clip(goal - ctrl.jaw_target, -JAW_SPEED * dt, JAW_SPEED * dt)
+                )
                 self.data.ctrl[ix.grip_actuator] = ctrl.jaw_target
             mujoco.mj_step(self.model, self.data)
             # mj_step evaluates sensors and poses before integrating: the readings now in
