@@ -4,9 +4,10 @@
 -->
 <mujoco model="skill_workcell">
   <compiler angle="radian" autolimits="true"/>
-  <!-- discrete integrator: needed for the thread's implicit bending (see workcell/thread_mjcf.py) -->
+  <!-- discrete integrator: needed for the thread's implicit bending (see workcell/thread_mjcf.py);
+       tolerance 1e-6 (was 1e-9): fewer Newton iterations in contact-rich steps, same grasp slip -->
   <option timestep="0.001" integrator="discrete" solver="Newton" cone="elliptic" impratio="100"
-          jacobian="sparse" iterations="50" tolerance="1e-9"/>
+          jacobian="sparse" iterations="50" tolerance="1e-6"/>
   <size memory="64M"/>
   <statistic center="0 0 0.03" extent="0.15"/>
   <visual>

@@ -6,7 +6,7 @@
   <default>
     <default class="thread">
       <joint type="slide" armature="0.0001875" damping="0.0002"/>
-      <geom type="sphere" size="0.0004" mass="6.25e-05" contype="1" conaffinity="1" condim="4" friction="0.8 0.005 0.0001" solref="0.002 1" solimp="0.99 0.9999 0.0002" rgba="0.25 0.3 0.9 1" group="3"/>
+      <geom type="sphere" size="0.0004" mass="6.25e-05" contype="1" conaffinity="1" condim="3" friction="0.8 0.005 0.0001" solref="0.002 1" solimp="0.99 0.9999 0.0002" rgba="0.25 0.3 0.9 1" group="3"/>
       <site size="0.0002" group="5"/>
     </default>
   </default>

@@ -7,6 +7,7 @@ offset beyond the wrist in the tip frame.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,17 +17,17 @@ JOINT_MARGIN = 1e-3  # rad or m kept inside each joint range, so targets never p
 
 
 def rot_x(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
+    c, s = math.cos(a), math.sin(a)
     return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
 
 
 def rot_y(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
+    c, s = math.cos(a), math.sin(a)
     return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
 
 
 def rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
+    c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
 
 
@@ -77,19 +78,20 @@ def inverse(
     """
     wrist = tip_pos - tip_rot @ geom.tip_offset
     v = geom.base_rotation.T @ (wrist - geom.trocar)
-    insertion = float(np.linalg.norm(v))
-    u = v / max(insertion, 1e-9)
-    pitch = -np.arcsin(np.clip(u[1], -1.0, 1.0))
-    yaw = np.arctan2(u[0], u[2])
+    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    insertion = math.sqrt(vx * vx + vy * vy + vz * vz)
+    scale = 1.0 / max(insertion, 1e-9)
+    pitch = -math.asin(min(1.0, max(-1.0, vy * scale)))
+    yaw = math.atan2(vx, vz)
     r_shaft = geom.base_rotation @ rot_y(yaw) @ rot_x(pitch)
-    m = r_shaft.T @ tip_rot  # = Rz(roll) Rx(wp) Ry(wy)
-    wrist_pitch = np.arcsin(np.clip(m[2, 1], -1.0, 1.0))
-    roll = np.arctan2(-m[0, 1], m[1, 1])
-    wrist_yaw = np.arctan2(-m[2, 0], m[2, 2])
-    roll += 2 * np.pi * np.round((previous_roll - roll) / (2 * np.pi))
+    m = (r_shaft.T @ tip_rot).tolist()  # = Rz(roll) Rx(wp) Ry(wy)
+    wrist_pitch = math.asin(min(1.0, max(-1.0, m[2][1])))
+    roll = math.atan2(-m[0][1], m[1][1])
+    wrist_yaw = math.atan2(-m[2][0], m[2][2])
+    roll += 2 * math.pi * round((previous_roll - roll) / (2 * math.pi))
     q = np.array([yaw, pitch, insertion, roll, wrist_pitch, wrist_yaw])
     lo = geom.joint_ranges[:, 0] + JOINT_MARGIN
     hi = geom.joint_ranges[:, 1] - JOINT_MARGIN
-    clamped = np.clip(q, lo, hi)
-    limited = tuple(int(i) for i in np.flatnonzero(np.abs(clamped - q) > 1e-12))
+    clamped = np.minimum(np.maximum(q, lo), hi)
+    limited = tuple(int(i) for i in np.flatnonzero(clamped != q))
     return IkResult(joints=clamped, limited=bool(limited), limited_joints=limited)

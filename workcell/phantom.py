@@ -11,6 +11,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -115,9 +116,10 @@ class InteractiveSource:
             return self._latest
 
 
-class PhantomSourceLike:  # structural type of the three sources above
-    def read(self, t: float) -> PhantomSample:  # pragma: no cover - documentation only
-        raise NotImplementedError
+class PhantomSourceLike(Protocol):
+    """What a device reads from: the three sources above, or anything with this method."""
+
+    def read(self, t: float) -> PhantomSample: ...
 
 
 @dataclass

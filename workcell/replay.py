@@ -11,7 +11,7 @@ import numpy as np
 from workcell.exceptions import ReplayError
 from workcell.model import ARMS, model_sha256
 from workcell.phantom import PhantomDevice, ReplaySource
-from workcell.recording import Recording
+from workcell.recording import ChannelSpec, Recording
 from workcell.session import CONTROLLER_WIDTH, RowCollector, TeleopSession
 from workcell.teleop import TeleopSettings
 from workcell.workcell import Workcell
@@ -98,8 +98,12 @@ def replay_recording(
 
 
 def _compare(
-    recorded: np.ndarray, spec, replayed: np.ndarray, start: float, matches: bool
-) -> ReplayReport:  # type: ignore[no-untyped-def]
+    recorded: np.ndarray,
+    spec: ChannelSpec,
+    replayed: np.ndarray,
+    start: float,
+    matches: bool,
+) -> ReplayReport:
     rec = recorded[recorded[:, 0] >= start - 1e-9]
     n = min(len(rec), len(replayed))
     rec, rep = rec[:n], replayed[:n]

@@ -12,7 +12,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from workcell.phantom import PhantomSample
 from workcell.teleop import TeleopSettings, device_pose_for_tip
@@ -48,8 +47,12 @@ class TipPath:
         self.waypoints = list(waypoints)
         self._times = times
         self._positions = np.array([w.position for w in waypoints], dtype=float)
-        quats_xyzw = np.array([np.roll(w.quat, -1) for w in waypoints], dtype=float)
-        self._rotations = Rotation.from_quat(quats_xyzw)
+        quats = np.array([w.quat for w in waypoints], dtype=float)
+        quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+        for k in range(1, len(quats)):  # shortest arcs between consecutive waypoints
+            if np.dot(quats[k - 1], quats[k]) < 0:
+                quats[k] = -quats[k]
+        self._quats = quats
 
     @property
     def end_time(self) -> float:
@@ -68,8 +71,7 @@ class TipPath:
         s = (t - t0) / (t1 - t0)
         s = s * s * (3.0 - 2.0 * s)  # zero velocity at both waypoints
         position = (1 - s) * self._positions[k] + s * self._positions[k + 1]
-        slerp = Slerp([0.0, 1.0], self._rotations[k : k + 2])
-        rotation = slerp([s]).as_matrix()[0]
+        rotation = quat_to_mat(_slerp(self._quats[k], self._quats[k + 1], s))
         return position, rotation, self.waypoints[k].grip_closed
 
 
@@ -89,3 +91,12 @@ class ScriptedOperator:
         position, rotation, closed = self.path.at(t)
         dev_pos, dev_rot = device_pose_for_tip(self.settings, self._anchor, (position, rotation))
         return PhantomSample(dev_pos, mat_to_quat(dev_rot), button=closed)
+
+
+def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
+    """Spherical linear interpolation of unit quaternions (same hemisphere), s in [0, 1]."""
+    cos_angle = min(1.0, float(np.dot(q0, q1)))
+    angle = np.arccos(cos_angle)
+    if angle < 1e-9:
+        return q0.copy()
+    return (np.sin((1 - s) * angle) * q0 + np.sin(s * angle) * q1) / np.sin(angle)
