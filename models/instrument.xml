@@ -14,6 +14,13 @@
 <mujoco model="instrument">
   <compiler angle="radian" autolimits="true"/>
 
+  <asset>
+    <!-- the smooth back of each jaw: a half cylinder, radius 1.4 mm, 10 mm long (jaw frame:
+         z from the pivot toward the jaw end, flat face 0.25 mm from the jaw's mid-plane) -->
+    <mesh name="jaw_back_upper" vertex="0.0014 0.00025 0 0.0013731 0.0005231 0 0.0012934 0.0007858 0 0.0011641 0.0010278 0 0.0009899 0.0012399 0 0.0007778 0.0014141 0 0.0005358 0.0015434 0 0.0002731 0.0016231 0 0 0.00165 0 -0.0002731 0.0016231 0 -0.0005358 0.0015434 0 -0.0007778 0.0014141 0 -0.0009899 0.0012399 0 -0.0011641 0.0010278 0 -0.0012934 0.0007858 0 -0.0013731 0.0005231 0 -0.0014 0.00025 0 0.0014 0.00025 0.01 0.0013731 0.0005231 0.01 0.0012934 0.0007858 0.01 0.0011641 0.0010278 0.01 0.0009899 0.0012399 0.01 0.0007778 0.0014141 0.01 0.0005358 0.0015434 0.01 0.0002731 0.0016231 0.01 0 0.00165 0.01 -0.0002731 0.0016231 0.01 -0.0005358 0.0015434 0.01 -0.0007778 0.0014141 0.01 -0.0009899 0.0012399 0.01 -0.0011641 0.0010278 0.01 -0.0012934 0.0007858 0.01 -0.0013731 0.0005231 0.01 -0.0014 0.00025 0.01"/>
+    <mesh name="jaw_back_lower" vertex="0.0014 -0.00025 0 0.0013731 -0.0005231 0 0.0012934 -0.0007858 0 0.0011641 -0.0010278 0 0.0009899 -0.0012399 0 0.0007778 -0.0014141 0 0.0005358 -0.0015434 0 0.0002731 -0.0016231 0 0 -0.00165 0 -0.0002731 -0.0016231 0 -0.0005358 -0.0015434 0 -0.0007778 -0.0014141 0 -0.0009899 -0.0012399 0 -0.0011641 -0.0010278 0 -0.0012934 -0.0007858 0 -0.0013731 -0.0005231 0 -0.0014 -0.00025 0 0.0014 -0.00025 0.01 0.0013731 -0.0005231 0.01 0.0012934 -0.0007858 0.01 0.0011641 -0.0010278 0.01 0.0009899 -0.0012399 0.01 0.0007778 -0.0014141 0.01 0.0005358 -0.0015434 0.01 0.0002731 -0.0016231 0.01 0 -0.00165 0.01 -0.0002731 -0.0016231 0.01 -0.0005358 -0.0015434 0.01 -0.0007778 -0.0014141 0.01 -0.0009899 -0.0012399 0.01 -0.0011641 -0.0010278 0.01 -0.0012934 -0.0007858 0.01 -0.0013731 -0.0005231 0.01 -0.0014 -0.00025 0.01"/>
+  </asset>
+
   <default>
     <default class="instrument">
       <joint armature="0.002" damping="0.02"/>
@@ -27,9 +34,16 @@
         <geom type="capsule" size="0.0025" rgba="0.55 0.57 0.60 1" group="3"/>
       </default>
       <default class="jaw">
+        <!-- serrated grasping face: high friction, wins over the thread's (priority) -->
         <joint damping="0.0005" armature="0.0001" range="0 0.55"/>
-        <geom type="box" size="0.0012 0.0007 0.005" rgba="0.85 0.65 0.15 1" group="3"
+        <geom type="box" size="0.0012 0.00005 0.005" rgba="0.85 0.65 0.15 1" group="3"
               friction="2.0 0.02 0.002" condim="4" priority="1"/>
+        <default class="jaw_back">
+          <!-- polished back: a thread wound around closed jaws slides on it (capstan friction
+               e^(mu theta) stays small), and its 1.4 mm radius is larger than the gap between
+               thread beads, so no edge can catch a segment between two beads -->
+          <geom type="mesh" friction="0.2 0.005 0.0001" condim="3" rgba="0.8 0.8 0.82 1"/>
+        </default>
       </default>
       <default class="wrist">
         <joint range="-1.3 1.3" armature="0.0005" damping="0.002"/>
@@ -68,11 +82,13 @@
                   <site name="tip_site" pos="0 0 0.012" size="0.0008" group="4"/>
                   <body name="jaw_upper_link" pos="0 0 0.004" gravcomp="1">
                     <joint name="jaw_upper_joint" class="jaw" type="hinge" axis="-1 0 0"/>
-                    <geom name="jaw_upper" class="jaw" pos="0 0.00085 0.005" mass="0.0005"/>
+                    <geom name="jaw_upper" class="jaw" pos="0 0.0002 0.005" mass="0.0001"/>
+                    <geom name="jaw_upper_back" class="jaw_back" mesh="jaw_back_upper" mass="0.0004"/>
                   </body>
                   <body name="jaw_lower_link" pos="0 0 0.004" gravcomp="1">
                     <joint name="jaw_lower_joint" class="jaw" type="hinge" axis="1 0 0"/>
-                    <geom name="jaw_lower" class="jaw" pos="0 -0.00085 0.005" mass="0.0005"/>
+                    <geom name="jaw_lower" class="jaw" pos="0 -0.0002 0.005" mass="0.0001"/>
+                    <geom name="jaw_lower_back" class="jaw_back" mesh="jaw_back_lower" mass="0.0004"/>
                   </body>
                 </body>
               </body>

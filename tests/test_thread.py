@@ -19,7 +19,6 @@ HOLD_TIME = 1.0  # s
 MAX_SLIP = 1e-3  # m/s, the bar for a held thread
 MAX_STRETCH = 0.02  # strain at 2 N, the bar
 WINDING_BAR = 1.5  # turns around the other instrument's jaws, the bar
-WINDING_REACHED = 0.8  # turns this model reliably reaches (see the report in bench/sim_speed.py)
 
 
 @pytest.fixture(scope="module", params=["left", "right"])
@@ -57,16 +56,17 @@ def test_pulled_thread_stays_out_of_pad_and_jaws(pull) -> None:
     assert monitor.segment_through_jaw == 0
 
 
-def test_winding_reaches_what_this_model_reaches(winding) -> None:
-    result, _ = winding
-    assert result.peak_turns >= WINDING_REACHED
-
-
-@pytest.mark.xfail(strict=True, reason="the issue's 1.5 turns are not reached yet (about 1-1.4)")
 def test_winding_reaches_1_5_turns_without_pass_through(winding) -> None:
+    result, monitor = winding
+    assert result.final_turns >= WINDING_BAR, monitor.turns[-20:]
+    assert monitor.bead_in_jaw == 0
+    assert monitor.segment_through_jaw == 0
+    assert monitor.winding_jumps == 0
+
+
+def test_wound_loops_stay_on_the_jaws_after_the_motion_stops(winding) -> None:
     result, _ = winding
-    assert result.peak_turns >= WINDING_BAR
-    assert not result.passed_through_jaw
+    assert result.final_turns >= 0.95 * result.peak_turns
 
 
 def test_winding_keeps_the_thread_above_the_pad(winding) -> None:
@@ -82,10 +82,21 @@ def test_winding_turns_counts_a_helix_around_the_axis() -> None:
     assert turns == pytest.approx(1.75, abs=0.02)
 
 
-def test_segment_through_box_is_flagged_and_a_wrapped_corner_is_not() -> None:
-    box = ts.JawBox(np.zeros(3), np.eye(3), np.array([0.0012, 0.0014, 0.005]))
-    through = np.array([[-0.003, 0.0, 0.0], [0.003, 0.0, 0.0]])
-    r = 0.0004  # beads touching two faces of a corner, 1.875 mm apart
-    corner = np.array([[0.0012 - 0.00093, 0.0014 + r, 0.0], [0.0012 + r, 0.0014 - 0.00093, 0.0]])
-    assert ts.segments_through_box(through, box, ts.JAW_CORE_MARGIN).all()
-    assert not ts.segments_through_box(corner, box, ts.JAW_CORE_MARGIN).any()
+def test_jaw_shape_tells_a_chord_through_the_jaws_from_one_around_them(workcell) -> None:
+    from workcell.thread_monitor import (
+        JAW_CORE_MARGIN,
+        chord_points,
+        inside_closed_jaws,
+        jaw_frames,
+    )
+
+    jaws = jaw_frames(workcell, "right")
+    upper = jaws[0]
+    mid = upper.origin + upper.rotation @ [0.0, 0.0, 0.005]  # halfway along the jaws
+    across = upper.rotation[:, 0]  # a chord straight through the jaws, sideways
+    through = np.array([mid - 0.003 * across, mid + 0.003 * across])
+    r = 0.0014 + 0.0004 + 0.0002  # bead centres just outside the back
+    out_y = upper.rotation[:, 1]
+    around = np.array([mid + r * out_y, mid + r * (np.cos(0.6) * out_y + np.sin(0.6) * across)])
+    assert inside_closed_jaws(chord_points(through).reshape(-1, 3), upper, JAW_CORE_MARGIN).any()
+    assert not inside_closed_jaws(chord_points(around).reshape(-1, 3), upper, JAW_CORE_MARGIN).any()

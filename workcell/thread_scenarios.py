@@ -8,27 +8,19 @@ segment through a jaw, the winding count around the other instrument's jaws).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 import numpy.typing as npt
 
 from workcell.exceptions import InputError
-from workcell.winding import winding_turns
+from workcell.thread_monitor import JAW_LENGTH, JAW_PIVOT, MONITOR_EVERY, ThreadMonitor
 from workcell.workcell import Workcell, mat_to_quat, quat_to_mat
 
 TIP_DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # wxyz: jaws pointing down, opening along world y
-JAW_PIVOT = 0.008  # m from the tip site back along the tip z axis to the jaw pivot
-JAW_LENGTH = 0.010  # m from the jaw pivot to the jaw ends
 GRASP_HEIGHT = 0.0012  # m, tip site above a bead centre when closing on it
 CLOSE_TIME = 0.4  # s for the jaw ramp to close on the thread (JAW_SPEED in workcell.py)
-JAW_CORE_MARGIN = 0.0004  # m: a segment may cut this deep into a jaw at a corner it wraps
-PAD_TOLERANCE = 0.0001  # m below z = 0 at which a bead centre counts as through the pad
-PAD_HALF_SIZE = (0.09, 0.05)  # m, the pad's footprint (scene.xml)
-MONITOR_EVERY = 10  # physics steps between monitor samples
 FORCE_GAIN = 0.02  # m/(N s), integral gain holding a pull force (about 230 N/m at the tip)
-WINDING_JUMP = 0.5  # turns between two monitor samples that only a pass-through explains
 
 
 def yaw_quat(yaw: float, *, tilt: npt.ArrayLike | None = None) -> np.ndarray:
@@ -59,182 +51,6 @@ def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
     return out / np.linalg.norm(out)
 
 
-@dataclass(frozen=True)
-class ThreadLayout:
-    """Where the thread lives in the model: node 0 is the anchor, nodes 1..N the beads."""
-
-    anchor_body: int
-    bead_bodies: np.ndarray  # (N,) body ids of beads 1..N
-    segment_tendons: np.ndarray  # (N,) tendon ids, segment i joins node i-1 and node i
-    rest_lengths: np.ndarray  # (N,) m
-    radius: float  # m
-
-    @classmethod
-    def of(cls, workcell: Workcell) -> ThreadLayout:
-        m = workcell.model
-        anchor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "thread/anchor_link")
-        beads, tendons = [], []
-        while True:
-            i = len(beads) + 1
-            b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"thread/bead{i}_link")
-            if b < 0:
-                break
-            beads.append(b)
-            tendons.append(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, f"thread/segment{i}"))
-        if anchor < 0 or not beads:
-            raise InputError("the model has no thread (thread/anchor_link, thread/bead1_link)")
-        geom = m.body_geomadr[beads[0]]
-        return cls(
-            anchor_body=int(anchor),
-            bead_bodies=np.array(beads),
-            segment_tendons=np.array(tendons),
-            rest_lengths=m.tendon_length0[tendons].copy(),
-            radius=float(m.geom_size[geom, 0]),
-        )
-
-    @property
-    def segments(self) -> int:
-        return len(self.bead_bodies)
-
-    def nodes(self, workcell: Workcell) -> np.ndarray:
-        """(N+1, 3) node positions, metres, world frame; row 0 is the anchor."""
-        return workcell.data.xpos[np.r_[self.anchor_body, self.bead_bodies]]
-
-    def stretch(self, workcell: Workcell, bead_index: int) -> float:
-        """Strain of the thread from the anchor to bead `bead_index` (0.01 = 1 %)."""
-        lengths = workcell.data.ten_length[self.segment_tendons[:bead_index]]
-        return float(lengths.sum() / self.rest_lengths[:bead_index].sum() - 1.0)
-
-
-@dataclass(frozen=True)
-class JawBox:
-    """One jaw box: centre (3,) m, rotation (3, 3) world-from-box, half sizes (3,) m."""
-
-    centre: np.ndarray
-    rotation: np.ndarray
-    half: np.ndarray
-
-
-def jaw_boxes(workcell: Workcell, arm: str, *, combined: bool) -> list[JawBox]:
-    """The jaws of `arm` as boxes, world frame.
-
-    Args:
-        combined: also return one box around both jaws, for closed, empty jaws (the thread cannot
-            pass between them: the closed gap, 0.3 mm, is under the thread's diameter).
-    """
-    m, d = workcell.model, workcell.data
-    boxes = []
-    for name in ("jaw_upper", "jaw_lower"):
-        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{arm}/{name}")
-        boxes.append(
-            JawBox(
-                d.geom_xpos[g].copy(), d.geom_xmat[g].reshape(3, 3).copy(), m.geom_size[g].copy()
-            )
-        )
-    if combined:
-        rot = boxes[0].rotation
-        corners = []
-        for b in boxes:
-            for sign in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T:
-                corners.append(rot.T @ (b.centre + b.rotation @ (sign * b.half)))
-        corners = np.array(corners)
-        lo, hi = corners.min(axis=0), corners.max(axis=0)
-        boxes.append(JawBox(rot @ ((lo + hi) / 2), rot, (hi - lo) / 2))
-    return boxes
-
-
-def segments_through_box(nodes: np.ndarray, box: JawBox, margin: float) -> np.ndarray:
-    """Which segments (consecutive node pairs) cross the box shrunk by `margin` m, (N,) bool."""
-    p = (nodes - box.centre) @ box.rotation  # node positions in the box frame
-    a, b = p[:-1], p[1:]
-    half = np.maximum(box.half - margin, 1e-9)
-    d = b - a
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t1 = (-half - a) / d
-        t2 = (half - a) / d
-    inside = np.abs(a) <= half
-    lo = np.where(d == 0, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
-    hi = np.where(d == 0, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
-    t_in = np.maximum(lo.max(axis=1), 0.0)
-    t_out = np.minimum(hi.min(axis=1), 1.0)
-    return t_in <= t_out
-
-
-def winding_axis(workcell: Workcell, arm: str) -> tuple[np.ndarray, np.ndarray]:
-    """Jaw pivot (3,) m and jaw direction (3,) unit, world frame, of `arm`."""
-    pos, quat = workcell.tip_pose(arm)
-    z = quat_to_mat(quat)[:, 2]
-    return pos - JAW_PIVOT * z, z
-
-
-def jaw_winding(workcell: Workcell, arm: str, layout: ThreadLayout | None = None) -> float:
-    """Turns the thread makes around `arm`'s jaws (see `winding_turns`), signed."""
-    layout = layout or ThreadLayout.of(workcell)
-    pivot, z = winding_axis(workcell, arm)
-    return winding_turns(layout.nodes(workcell), pivot, z, axial_range=(0.0, JAW_LENGTH))
-
-
-@dataclass
-class ThreadMonitor:
-    """Samples the thread every MONITOR_EVERY steps while a scenario runs.
-
-    Records the lowest bead centre over the pad (m), beads inside a jaw, segments through a jaw
-    (shrunk by JAW_CORE_MARGIN), and, if `wound_arm` is set, the winding count around its closed
-    jaws with jumps of more than WINDING_JUMP turns between samples.
-    """
-
-    workcell: Workcell
-    wound_arm: str | None = None
-    layout: ThreadLayout = field(init=False)
-    min_bead_z: float = np.inf
-    bead_in_jaw: int = 0
-    segment_through_jaw: int = 0
-    winding_jumps: int = 0
-    turns: list[float] = field(default_factory=list)
-    _countdown: int = 0
-
-    def __post_init__(self) -> None:
-        self.layout = ThreadLayout.of(self.workcell)
-
-    def step(self, n: int = 1) -> None:
-        """Step the workcell n times, sampling on the way."""
-        for _ in range(n):
-            self.workcell.step()
-            self._countdown -= 1
-            if self._countdown <= 0:
-                self.sample()
-
-    def sample(self) -> None:
-        self._countdown = MONITOR_EVERY
-        nodes = self.layout.nodes(self.workcell)
-        beads = nodes[1:]
-        over_pad = (np.abs(beads[:, 0]) < PAD_HALF_SIZE[0]) & (
-            np.abs(beads[:, 1]) < PAD_HALF_SIZE[1]
-        )
-        if np.any(over_pad):
-            self.min_bead_z = min(self.min_bead_z, float(beads[over_pad, 2].min()))
-        for arm in self.workcell.arms:
-            for box in jaw_boxes(self.workcell, arm, combined=arm == self.wound_arm):
-                inside = np.all(np.abs((beads - box.centre) @ box.rotation) < box.half, axis=1)
-                self.bead_in_jaw += int(inside.sum())
-                self.segment_through_jaw += int(
-                    segments_through_box(nodes, box, JAW_CORE_MARGIN).sum()
-                )
-        if self.wound_arm is not None:
-            turns = jaw_winding(self.workcell, self.wound_arm, self.layout)
-            if self.turns and abs(turns - self.turns[-1]) > WINDING_JUMP:
-                self.winding_jumps += 1
-            self.turns.append(turns)
-
-    @property
-    def passed_through_pad(self) -> bool:
-        return self.min_bead_z < -PAD_TOLERANCE
-
-    @property
-    def passed_through_jaw(self) -> bool:
-        return self.bead_in_jaw > 0 or self.segment_through_jaw > 0 or self.winding_jumps > 0
-
-
 def move_tip(
     monitor: ThreadMonitor,
     arm: str,
@@ -251,16 +67,17 @@ def move_tip(
     """
     w = monitor.workcell
     start_pos, start_quat = w.tip_pose(arm)
-    pos, quat = np.asarray(pos, dtype=float), np.asarray(quat, dtype=float)
-    quat = quat / np.linalg.norm(quat)
+    goal_pos = np.asarray(pos, dtype=float)
+    goal_quat = np.asarray(quat, dtype=float)
+    goal_quat = goal_quat / np.linalg.norm(goal_quat)
     n = max(1, round(duration * 1000))
     for k in range(n):
         s = (k + 1) / n
         s = s * s * (3 - 2 * s)
         w.set_target(
             arm,
-            start_pos + s * (pos - start_pos),
-            _slerp(start_quat, quat, s),
+            start_pos + s * (goal_pos - start_pos),
+            _slerp(start_quat, goal_quat, s),
             grip_closed=grip_closed,
         )
         monitor.step()
@@ -443,7 +260,7 @@ def pull_until(
     forces, stretch = [], 0.0
     for _ in range(round(hold_time * 1000)):
         # integral force control: the servo sags under load, so nudge the target to keep `force`
-        travel += FORCE_GAIN * (force - np.mean(recent)) * 1e-3
+        travel += FORCE_GAIN * (force - float(np.mean(recent))) * 1e-3
         w.set_target(arm, start + travel * away, quat, grip_closed=True)
         monitor.step()
         recent = [*recent[-19:], float(np.linalg.norm(w.tip_force(arm)))]
@@ -492,7 +309,7 @@ def wind_around(
     end_height: float | None = None,
     period: float = 2.0,
     bead_index: int = 76,
-    jaw_lift: float = 0.0005,
+    jaw_lift: float = -0.0002,
     start_azimuth: float = 0.75 * np.pi,
     roll_budget: float = 9.0,
     settle_time: float = 0.5,
@@ -500,7 +317,10 @@ def wind_around(
     """Wrap the thread `turns` times around `other_arm`'s closed jaws, counter-clockwise from above.
 
     The other arm rests its closed jaws pointing down at `centre` (x, y, m), their ends
-    `jaw_lift` m above the pad so loops cannot slide off. The winding arm picks bead `bead_index`
+    `jaw_lift` m above the pad: the default presses them 0.2 mm into it, because loops that the
+    thread's tension drags down slipped under jaw ends held 0.5 mm above it (2 runs in 10).
+    Keep `centre` 8 mm or more from the thread, or the jaws may pin it to the pad. The winding
+    arm picks bead `bead_index`
     (near the free end: a short tail, the rest is the slack the loops use up) and circles the
     jaw axis at `radius` m, its tip `height` m above the pad (4 mm higher at the start,
     descending to `end_height`), one turn per `period` s. Its jaws turn with the circle so the
