@@ -1,18 +1,25 @@
 """Real-time factor of the full workcell scene: resting, winding, and fork() plus rollouts.
 
 Prints figures as it goes and ends with one line of JSON. RTF = simulated seconds per wall
-second on one core; the rollout figures are simulated seconds of 5 s rollouts (from a fork of
-the resting scene) per wall second, summed over 1 or 2 Python threads (mj_step releases the GIL).
-The baseline for the winding and rollout figures is the resting scene, measured in the same run.
+second on one core. Figures:
+- resting: the home scene, thread lying on the pad (the baseline of the ratios below);
+- winding scenario: grasp, circle twice around the other jaws, settle, with the thread monitor
+  and the scripted targets in Python; wound physics: the scene with the loops on the jaws,
+  bare `Workcell.step` (what a forked completion pays mid-knot);
+- session: the headless scripted session through Phantom devices, teleop and the recorder;
+- rollouts: fork() plus 5 s rollouts in 1 or 2 Python threads (mj_step releases the GIL),
+  summed simulated seconds per wall second, from the resting and from the wound state.
 """
 
 from __future__ import annotations
 
 import json
+import tempfile
 import threading
 import time
 
 from workcell import thread_scenarios as ts
+from workcell.headless import run_headless_session
 from workcell.workcell import Workcell
 
 RESTING_S = 3.0  # s simulated for the resting figure
@@ -59,19 +66,28 @@ def main() -> None:
     )
     figures["winding_peak_turns"] = result.peak_turns
     figures["winding_final_turns"] = result.final_turns
+    wound = monitor.workcell
+    figures["rtf_wound_physics"] = _rtf(wound.fork(), 1.0)
+    print(f"wound state, bare physics: RTF {figures['rtf_wound_physics']:.2f}", flush=True)
 
-    for threads in (1, 2):
-        fork_cost, rate = _rollouts(w, threads)
-        figures[f"fork_s_{threads}thread"] = fork_cost
-        figures[f"fork_rollout_sim_s_per_wall_s_{threads}thread"] = rate
-        print(
-            f"fork {fork_cost * 1e3:.2f} ms, {threads} thread(s) of 5 s rollouts: "
-            f"{rate:.2f} sim-s per wall-s",
-            flush=True,
-        )
+    with tempfile.TemporaryDirectory() as out:
+        session = run_headless_session(out, seed=0, duration_s=3.0)
+    figures["rtf_session"] = session.duration_s / session.wall_s
+    print(f"headless session (devices, teleop, recorder): RTF {figures['rtf_session']:.2f}")
 
-    figures["fork_ms"] = figures.pop("fork_s_1thread") * 1e3
-    figures.pop("fork_s_2thread")
+    for label, source in (("resting", w), ("wound", wound)):
+        for threads in (1, 2):
+            fork_cost, rate = _rollouts(source, threads)
+            figures[f"fork_ms_{label}"] = fork_cost * 1e3
+            figures[f"fork_rollout_sim_s_per_wall_s_{label}_{threads}thread"] = rate
+            print(
+                f"{label}: fork {fork_cost * 1e3:.2f} ms, {threads} thread(s) of 5 s rollouts: "
+                f"{rate:.2f} sim-s per wall-s",
+                flush=True,
+            )
+    base = figures["rtf_resting"]
+    for key in ("rtf_winding_scenario", "rtf_wound_physics", "rtf_session"):
+        figures[f"{key}_over_resting"] = figures[key] / base
     print(json.dumps({k: round(float(v), 4) for k, v in figures.items()}))
 
 
