@@ -38,9 +38,9 @@
           contype="1" conaffinity="1"/>
     <camera name="overview" pos="0 -0.28 0.22" xyaxes="1 0 0 0 0.6 0.8"/>
 
-    <!-- silicone practice pad, 18 x 10 x 1 cm; its top surface is z = 0 -->
+    <!-- silicone practice pad, 20 x 14 x 1 cm; its top surface is z = 0 -->
     <body name="tissue_link" pos="0 0 -0.005">
-      <geom name="tissue_pad" class="tissue" type="box" size="0.09 0.05 0.005" material="tissue"/>
+      <geom name="tissue_pad" class="tissue" type="box" size="0.10 0.07 0.005" material="tissue"/>
     </body>
 
     <!-- trocars (remote centres of motion); zaxis points each shaft at its home wrist point,

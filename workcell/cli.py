@@ -44,6 +44,34 @@ def _run_session(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_demo(args: argparse.Namespace) -> int:
+    from workcell.demo import run_demos
+    from workcell.tasks.library import TASKS
+
+    if args.list or args.task is None:
+        for name, spec in TASKS.items():
+            print(f"{name:14s} {spec.description}")
+        return 0 if args.list else 2
+    if args.task not in TASKS:
+        print(f"error: unknown task '{args.task}'; `workcell demo --list` names them",
+              file=sys.stderr)
+        return 2
+    seeds = list(range(args.seed, args.seed + args.n))
+    done = []
+
+    def report(result: object) -> None:
+        done.append(result)
+        bar = "#" * round(20 * len(done) / len(seeds))
+        print(f"\r[{bar:20s}] {len(done)}/{len(seeds)}", end="", file=sys.stderr, flush=True)
+        print(f"\r{result.summary()}" + " " * 10, flush=True)  # type: ignore[attr-defined]
+
+    results = run_demos(args.task, seeds, args.out, workers=args.workers, on_result=report)
+    print(f"[{'#' * 20}] {len(results)}/{len(seeds)}", file=sys.stderr)
+    ok = sum(r.success for r in results)
+    print(f"{args.task}: {ok}/{len(results)} succeeded; recordings in {args.out}")
+    return 0
+
+
 def _run_replay(args: argparse.Namespace) -> int:
     from workcell.replay import replay_recording
 
@@ -79,6 +107,15 @@ def build_parser() -> argparse.ArgumentParser:
     session.add_argument("--operator", default="scripted", help="operator name in the metadata")
     session.add_argument("--duration", type=float, default=None, help="seconds of simulation")
     session.set_defaults(func=_run_session)
+
+    demo = sub.add_parser("demo", help="record scripted demonstrations of a task, one per seed")
+    demo.add_argument("task", nargs="?", help="task name (see --list)")
+    demo.add_argument("--list", action="store_true", help="name the tasks and exit")
+    demo.add_argument("--n", type=int, default=1, help="how many demonstrations")
+    demo.add_argument("--seed", type=int, default=0, help="first seed; seeds seed..seed+n-1")
+    demo.add_argument("--out", type=Path, default=DEFAULT_RECORDINGS / "demos", help="folder")
+    demo.add_argument("--workers", type=int, default=1, help="parallel processes")
+    demo.set_defaults(func=_run_demo)
 
     replay = sub.add_parser("replay", help="re-run a recording from its input; report deviation")
     replay.add_argument("file", help="a .mcap recording made by a session")

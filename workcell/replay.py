@@ -14,6 +14,7 @@ from workcell.phantom import PhantomDevice, ReplaySource
 from workcell.recording import ChannelSpec, Recording
 from workcell.session import CONTROLLER_WIDTH, RowCollector, TeleopSession
 from workcell.teleop import TeleopSettings
+from workcell.thread_layout import ThreadPose
 from workcell.workcell import Workcell
 
 
@@ -59,6 +60,9 @@ def replay_recording(
             f"{sorted(recording.channels)} (imported CSV recordings cannot be replayed)"
         )
     workcell = Workcell(scene_path)
+    pose = recording.metadata.settings.get("thread_pose")
+    if pose is not None:
+        workcell.lay_thread(ThreadPose(*(float(v) for v in pose)))
     matches = recording.metadata.model_sha256 == model_sha256(workcell.scene_path)
     if not matches and not allow_other_model:
         raise ReplayError(

@@ -27,6 +27,7 @@ def open_session_recording(
     seed: int | None = None,
     labels: dict[str, Any] | None = None,
     settings: dict[str, Any] | None = None,
+    overwrite: bool = False,
 ) -> RecordingWriter:
     """A writer for `session`'s rows, with the metadata a replay needs; also sets the sink.
 
@@ -41,6 +42,8 @@ def open_session_recording(
         "scene": wc.scene_path.name,
         "physics_hz": PHYSICS_HZ,
     }
+    if wc.thread_pose is not None:
+        all_settings["thread_pose"] = wc.thread_pose.to_list()
     all_settings.update(settings or {})
     metadata = RecordingMetadata(
         task=task,
@@ -61,6 +64,6 @@ def open_session_recording(
         input_channel(PHANTOM_HZ),
         state_channel(wc.state_size, CONTROLLER_WIDTH, state_hz),
     ]
-    writer = RecordingWriter(path, metadata, channels)
+    writer = RecordingWriter(path, metadata, channels, overwrite=overwrite)
     session.sink = writer
     return writer

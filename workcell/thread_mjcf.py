@@ -37,6 +37,11 @@ class ThreadParameters:
     # pad and between beads: 3 is about 12 % faster while winding. The jaws have priority, so a
     # grasp keeps the jaws' condim 4.
     condim: int = 3
+    # Strand-on-strand contact through the flex's capsules (collision bit 4, which no geom uses:
+    # the flex touches only itself; instruments and pad still touch the beads, which the force
+    # sensors see). Bead spheres alone let two crossing strands pass through each other, at any
+    # bead radius under 0.66 mm (a bead fits diagonally between two of the other strand's).
+    self_collide: bool = True
     anchor: tuple[float, float, float] = (0.07, 0.015, 0.0004)  # stitch point, world frame
     heading: tuple[float, float] = (-1.0, 0.0)  # direction the thread lies on the pad (x, y)
 
@@ -55,6 +60,19 @@ def node_positions(p: ThreadParameters) -> np.ndarray:
 
 def _fmt(v: np.ndarray | tuple[float, ...]) -> str:
     return " ".join(f"{x:.6g}" for x in v)
+
+
+FLEX_CONTACT_BIT = 4  # collision bit of the thread's flex: no geom has it in contype/conaffinity
+
+
+def _flex_contact(p: ThreadParameters) -> str:
+    if not p.self_collide:
+        return '      <contact contype="0" conaffinity="0"/>'
+    return (
+        f'      <contact contype="{FLEX_CONTACT_BIT}" conaffinity="{FLEX_CONTACT_BIT}"'
+        f' selfcollide="auto" condim="3" friction="0.8 0.005 0.0001" solref="0.002 1"'
+        ' solimp="0.99 0.9999 0.0002"/>'
+    )
 
 
 def thread_mjcf(p: ThreadParameters) -> str:
@@ -102,7 +120,7 @@ def thread_mjcf(p: ThreadParameters) -> str:
         "  <deformable>",
         f'    <flex name="thread/rod" dim="1" body="{bodies}" vertex="{vertices}"',
         f'          element="{elements}" radius="{p.radius:.6g}" rgba="0.2 0.25 0.85 1" group="2">',
-        '      <contact contype="0" conaffinity="0"/>',
+        _flex_contact(p),
         f'      <elasticity young="{p.young:.6g}"/>',
         "    </flex>",
         "  </deformable>",

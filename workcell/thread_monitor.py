@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 
 from workcell.exceptions import InputError
+from workcell.thread_layout import PAD_HALF_SIZE
 from workcell.winding import winding_turns
 from workcell.workcell import Workcell, quat_to_mat
 
@@ -18,7 +19,6 @@ JAW_BACK_RADIUS = 0.0014  # m, radius of each jaw's half-cylinder back (instrume
 JAW_BACK_OFFSET = 0.00025  # m from a jaw's mid-plane to the flat face of its back
 JAW_CORE_MARGIN = 0.0004  # m: a segment chord may cut this deep into a jaw it wraps
 PAD_TOLERANCE = 0.0001  # m below z = 0 at which a bead centre counts as through the pad
-PAD_HALF_SIZE = (0.09, 0.05)  # m, the pad's footprint (scene.xml)
 MONITOR_EVERY = 10  # physics steps between monitor samples
 WINDING_JUMP = 0.5  # turns between two monitor samples that only a pass-through explains
 CHORD_SAMPLES = 5  # points tested along each segment chord

@@ -12,6 +12,7 @@ import numpy.typing as npt
 from workcell.exceptions import InputError
 from workcell.kinematics import IkResult, InstrumentGeometry, inverse
 from workcell.model import ARMS, ArmIndices, arm_indices, default_scene_path, load_model
+from workcell.thread_layout import ThreadPose, apply_pose
 
 PHYSICS_HZ = 1000.0  # physics steps per second (model timestep 1 ms)
 FORCE_HZ = 750.0  # strain-gauge sampling rate, as on the real system
@@ -79,6 +80,7 @@ class Workcell:
         self._home_key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
         self._controllers: dict[str, _ArmController] = {}
         self._force_sample = -1
+        self.thread_pose: ThreadPose | None = None
         self.reset()
         self.geometry = {a: self._read_geometry(a) for a in ARMS}
 
@@ -86,6 +88,8 @@ class Workcell:
     def reset(self) -> None:
         """Back to the `home` keyframe: instruments at home, jaws open, thread at rest."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self._home_key)
+        if self.thread_pose is not None:
+            apply_pose(self.model, self.data, self.thread_pose)
         mujoco.mj_forward(self.model, self.data)
         for arm, ix in self.arms.items():
             self._controllers[arm] = _ArmController(
@@ -96,6 +100,15 @@ class Workcell:
             )
         self._force_sample = -1
         self._sample_force(0.0)
+
+    def lay_thread(self, pose: ThreadPose) -> None:
+        """Stitch the thread at another point of the pad and reset with it laid out from there.
+
+        This changes the model (the stitch position), which forks share: call it on a workcell
+        of your own, before forking. Sessions record the pose so replays apply it too.
+        """
+        self.thread_pose = pose
+        self.reset()
 
     @property
     def time(self) -> float:
@@ -148,6 +161,7 @@ class Workcell:
             a: _ArmController.from_vector(c.to_vector()) for a, c in self._controllers.items()
         }
         twin._force_sample = self._force_sample
+        twin.thread_pose = self.thread_pose
         return twin
 
     # -- commands ----------------------------------------------------------------------------

@@ -1,0 +1,131 @@
+"""The task library: suture-handling skills built from shared primitives, and their success.
+
+| task | primitives |
+| --- | --- |
+| knot2 | grasp, lift, place jaws, press jaws, wind x2, grasp tail, pull through, tighten, release |
+| knot1 | the same with one throw |
+| handover | grasp, lift, carry, grasp beside, release, pull taut |
+| handover_back | handover, then grasp beside, release, pull taut with the arms swapped |
+
+Coordinates are those of the nominal task (world frame, metres); `Variation` turns and moves
+them. The thread's free end is bead 80; the stitch is node 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from workcell.tasks import primitives as p
+from workcell.tasks.operator import Phase, TaskContext
+from workcell.thread_monitor import held_beads, jaw_frames
+
+KNOT_CENTRE = (-0.02, 0.0)  # m, nominal point of the pad where the knot is tied
+HANDOVER_POINT = (0.0, -0.012)  # m, nominal point where the thread changes hands
+TAUT_STRAIGHTNESS = 0.97  # chord / arc length from the stitch to the grasp of a taut thread
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A task: its phases and how its success is measured at the end."""
+
+    name: str
+    description: str
+    phases: Callable[[], list[tuple[str, Phase]]]
+    evaluate: Callable[[TaskContext], dict[str, Any]]
+
+
+def _taut_in(arm: str, other: str) -> Callable[[TaskContext], dict[str, Any]]:
+    def evaluate(ctx: TaskContext) -> dict[str, Any]:
+        bead = p.held_bead(ctx, arm)
+        nodes = ctx.layout.nodes(ctx.workcell)
+        other_holds = bool(
+            len(held_beads(nodes[1:], jaw_frames(ctx.workcell, other)[0], ctx.layout.radius))
+        )
+        straightness = 0.0
+        if bead is not None:
+            chord = float(np.linalg.norm(nodes[bead] - nodes[0]))
+            straightness = chord / float(ctx.layout.rest_lengths[:bead].sum())
+        force = float(np.linalg.norm(ctx.workcell.tip_force(arm)))
+        success = bead is not None and not other_holds and straightness >= TAUT_STRAIGHTNESS
+        return {
+            "success": bool(success),
+            "held_bead": bead,
+            "other_holds": other_holds,
+            "straightness": straightness,
+            "tip_force_n": force,
+        }
+
+    return evaluate
+
+
+def _handover() -> list[tuple[str, Phase]]:
+    return [
+        ("grasp", p.grasp("left", 44)),
+        ("lift", p.lift("left", height=0.010)),
+        ("carry", p.carry("left", HANDOVER_POINT, 0.015)),
+        ("grasp_beside", p.grasp_beside("right", "left", beads_away=3)),
+        ("release", p.release("left")),
+        ("pull_taut", p.pull_taut("right", swing=-0.3)),
+    ]
+
+
+def _handover_back() -> list[tuple[str, Phase]]:
+    return [
+        *_handover(),
+        ("grasp_beside", p.grasp_beside("left", "right", beads_away=-3)),
+        ("release", p.release("right")),
+        ("pull_taut", p.pull_taut("left", swing=0.3)),
+    ]
+
+
+def _knot(turns: float) -> Callable[[], list[tuple[str, Phase]]]:
+    def phases() -> list[tuple[str, Phase]]:
+        return [
+            ("place_jaws", p.place_jaws("right", KNOT_CENTRE, press=False)),
+            ("grasp", p.grasp("left", 76, approach_turn=np.pi)),
+            ("lift", p.lift("left")),
+            ("press_jaws", p.place_jaws("right", None, press=True)),
+            ("wind", p.wind("left", "right", turns)),
+        ]
+
+    return phases
+
+
+def _knot_evaluate(bar_turns: float) -> Callable[[TaskContext], dict[str, Any]]:
+    def evaluate(ctx: TaskContext) -> dict[str, Any]:
+        turns = float(ctx.notes.get("winding_turns", 0.0))
+        return {
+            "success": turns >= bar_turns,
+            "winding_turns": turns,
+            "winding_turns_end": float(ctx.notes.get("winding_turns_end", 0.0)),
+            "winding_bar_turns": bar_turns,
+        }
+
+    return evaluate
+
+
+TASKS: dict[str, TaskSpec] = {
+    spec.name: spec
+    for spec in (
+        TaskSpec(
+            "knot2", "instrument tie, two throws (surgeon's knot)", _knot(1.85), _knot_evaluate(1.5)
+        ),
+        TaskSpec("knot1", "instrument tie, one throw", _knot(1.1), _knot_evaluate(0.75)),
+        TaskSpec(
+            "handover",
+            "left picks the thread up, right takes it and pulls it taut",
+            _handover,
+            _taut_in("right", "left"),
+        ),
+        TaskSpec(
+            "handover_back",
+            "a handover to the right and back to the left",
+            _handover_back,
+            _taut_in("left", "right"),
+        ),
+    )
+}

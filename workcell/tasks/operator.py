@@ -1,0 +1,145 @@
+"""The scripted operator: plays a task's phases tick by tick through the Phantom devices.
+
+A phase is a generator function `phase(ctx)` that sets `ctx.targets` (the tip pose and gripper
+command it wants for each arm) and yields once per 1 ms tick; phases may look at the scene
+through `ctx` (like a surgeon looking at the monitor) when they plan their next move. The
+operator turns the targets into stylus poses with the inverse of the teleoperation mapping, so
+scripted demonstrations reach the workcell exactly as a human's would, tremor included.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from workcell.model import ARMS
+from workcell.phantom import PhantomSample
+from workcell.tasks.variation import PAUSE_RANGE, PRIMITIVE_JITTER, Variation
+from workcell.teleop import TeleopSettings, device_pose_for_tip
+from workcell.thread_monitor import ThreadLayout
+from workcell.workcell import Workcell, mat_to_quat, quat_to_mat
+
+TICK_S = 0.001  # s, one physics step
+
+
+@dataclass
+class ArmTarget:
+    """Where one arm should be: tip position (3,) m, world-from-tip rotation (3, 3), gripper."""
+
+    position: np.ndarray
+    rotation: np.ndarray
+    grip_closed: bool = False
+
+
+@dataclass(frozen=True)
+class PhaseLabel:
+    """Ground truth of one scripted primitive, for evaluation only."""
+
+    name: str
+    start_s: float
+    end_s: float
+
+    def to_dict(self) -> dict[str, float | str]:
+        return {"name": self.name, "start_s": self.start_s, "end_s": self.end_s}
+
+
+@dataclass
+class TaskContext:
+    """What a phase sees and sets."""
+
+    workcell: Workcell
+    variation: Variation
+    layout: ThreadLayout
+    targets: dict[str, ArmTarget]
+    time_scale: float = 1.0  # this phase's duration factor (speed and per-primitive jitter)
+    notes: dict[str, float] = field(default_factory=dict)  # measurements phases leave behind
+
+    def duration(self, nominal_s: float) -> float:
+        """A nominal duration, seconds, at this demonstration's and this phase's speed."""
+        return nominal_s * self.time_scale
+
+    def bead_position(self, index: int) -> np.ndarray:
+        """(3,) m, world position of bead `index` (1..N) now."""
+        return self.workcell.data.xpos[self.layout.bead_bodies[index - 1]].copy()
+
+
+Phase = Callable[[TaskContext], Iterator[None]]
+
+
+class ScriptedOperator:
+    """Runs phases in order, with a seeded pause between them, recording their labels."""
+
+    def __init__(
+        self,
+        workcell: Workcell,
+        phases: Sequence[tuple[str, Phase]],
+        variation: Variation,
+        settings: TeleopSettings,
+    ) -> None:
+        self.settings = settings
+        self._anchors = {}
+        targets = {}
+        for arm in ARMS:
+            pos, quat = workcell.tip_pose(arm)
+            self._anchors[arm] = (pos.copy(), quat_to_mat(quat))
+            targets[arm] = ArmTarget(pos.copy(), quat_to_mat(quat))
+        self.ctx = TaskContext(workcell, variation, ThreadLayout.of(workcell), targets)
+        self._phases = list(phases)
+        self._rng = variation.rng("operator")
+        self.labels: list[PhaseLabel] = []
+        self._tick = -1
+        self._current: Iterator[None] | None = None
+        self._current_name = ""
+        self._current_start = 0.0
+        self._pause_left = 0
+        self.done = False
+
+    def targets_at(self, t: float) -> dict[str, ArmTarget]:
+        """The targets for the tick at time t (s); advances the script once per new tick."""
+        tick = int(round(t / TICK_S))
+        while self._tick < tick:
+            self._tick += 1
+            if self._tick > 0:  # tick 0: the styluses rest where they engage (at the tips)
+                self._advance(self._tick * TICK_S)
+        return self.ctx.targets
+
+    def source(self, arm: str) -> Callable[[float], PhantomSample]:
+        """The `ScriptedSource` function of one arm's stylus."""
+
+        def read(t: float) -> PhantomSample:
+            target = self.targets_at(t)[arm]
+            pos, rot = device_pose_for_tip(
+                self.settings, self._anchors[arm], (target.position, target.rotation)
+            )
+            return PhantomSample(pos, mat_to_quat(rot), button=target.grip_closed)
+
+        return read
+
+    def _advance(self, t: float) -> None:
+        if self.done:
+            return
+        if self._pause_left > 0:
+            self._pause_left -= 1
+            return
+        while True:
+            if self._current is None:
+                if not self._phases:
+                    self.done = True
+                    return
+                self._current_name, phase = self._phases.pop(0)
+                self._current_start = t
+                jitter = self._rng.uniform(1 - PRIMITIVE_JITTER, 1 + PRIMITIVE_JITTER)
+                self.ctx.time_scale = jitter / self.ctx.variation.speed
+                self._current = phase(self.ctx)
+            try:
+                next(self._current)
+                return
+            except StopIteration:
+                self.labels.append(PhaseLabel(self._current_name, self._current_start, t))
+                self._current = None
+                self._pause_left = int(self._rng.uniform(*PAUSE_RANGE) / TICK_S)
+                if self._pause_left > 0:
+                    self._pause_left -= 1
+                    return

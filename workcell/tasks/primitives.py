@@ -1,0 +1,227 @@
+"""The task primitives: each a phase (a generator function of the task context).
+
+Shared by the tasks in `library.py`: grasp, lift, release, hand over, pull taut and wind. They
+read the thread's position when they start, as an operator looking at the scene would.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from workcell.tasks.motions import (
+    CLOSE_TIME,
+    GRASP_HEIGHT,
+    OPEN_TIME,
+    hold,
+    jaws_down,
+    jitter,
+    move,
+    turn_down,
+)
+from workcell.tasks.operator import Phase, TaskContext
+from workcell.thread_monitor import JAW_LENGTH, JAW_PIVOT, held_beads, jaw_frames, jaw_winding
+
+ABOVE = 0.010  # m above a bead before descending on it
+JAW_PRESS = -0.0002  # m: the wound instrument presses its jaw ends this far into the pad
+
+
+def thread_heading(ctx: TaskContext, bead: int) -> float:
+    """Heading (rad about z) from bead `bead` toward the stitch side of the thread, now."""
+    nodes = ctx.layout.nodes(ctx.workcell)
+    d = nodes[bead - 1] - nodes[min(bead + 1, len(nodes) - 1)]
+    return float(np.arctan2(d[1], d[0]))
+
+
+def grasp(arm: str, bead: int, *, approach_turn: float = 0.0) -> Phase:
+    """Pick bead `bead` off the pad: over it, down, close the jaws.
+
+    `approach_turn` (rad) makes the jaws arrive turned and turn back over the bead, winding the
+    roll joint for a later circle. Leaves the grasp heading in ctx.notes["grasp_yaw_<arm>"].
+    """
+
+    def phase(ctx: TaskContext) -> Iterator[None]:
+        p = ctx.bead_position(bead)
+        yaw = thread_heading(ctx, bead)
+        above = p + [0.0, 0.0, ABOVE] + jitter(ctx, f"grasp-{arm}-{bead}", 0.002)
+        yield from turn_down(ctx, arm, above, (yaw + approach_turn, yaw), 0.7)
+        p = ctx.bead_position(bead)  # the thread may have moved meanwhile
+        yield from move(ctx, arm, p + [0.0, 0.0, GRASP_HEIGHT], jaws_down(yaw), 0.35)
+        yield from hold(ctx, CLOSE_TIME / ctx.time_scale, grip={arm: True})
+        ctx.notes[f"grasp_yaw_{arm}"] = yaw
+
+    return phase
+
+
+def lift(arm: str, *, height: float = 0.006, slack: float = 0.004) -> Phase:
+    """Raise the held thread `height` m, moving `slack` m toward the stitch so it does not tug."""
+
+    def phase(ctx: TaskContext) -> Iterator[None]:
+        yaw = ctx.notes.get(f"grasp_yaw_{arm}", 0.0)
+        toward = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        goal = ctx.targets[arm].position + [0.0, 0.0, height] + slack * toward
+        yield from move(ctx, arm, goal, None, 0.5)
+
+    return phase
+
+
+def place_jaws(
+    arm: str,
+    centre_xy: tuple[float, float] | None,
+    *,
+    press: bool,
+    keep_clear: float = 0.010,
+    max_from_stitch: float = 0.09,
+) -> Phase:
+    """Bring `arm`'s closed jaws, pointing down, over a point of the task frame (nominal m), at
+    least `keep_clear` m from the thread (jaws on the thread would pin it to the pad) and at
+    most `max_from_stitch` m from the stitch (the loops need the thread beyond it); with
+    `press`, down onto the pad (ends JAW_PRESS into it) so loops cannot slide off them. With
+    `centre_xy` None, the point chosen by the last call. The point goes to ctx.notes."""
+
+    def phase(ctx: TaskContext) -> Iterator[None]:
+        if centre_xy is None:
+            cx, cy = ctx.notes["jaw_x"], ctx.notes["jaw_y"]
+        else:
+            cx, cy = ctx.variation.to_world(centre_xy)
+            beads = ctx.layout.nodes(ctx.workcell)[:, :2]
+            reach = np.array([cx, cy]) - beads[0]
+            if np.linalg.norm(reach) > max_from_stitch:
+                cx, cy = beads[0] + reach * (max_from_stitch / np.linalg.norm(reach))
+            gap = np.array([cx, cy]) - beads
+            nearest = int(np.argmin(np.linalg.norm(gap, axis=1)))
+            distance = float(np.linalg.norm(gap[nearest]))
+            if distance < keep_clear:
+                away = gap[nearest] / max(distance, 1e-9)
+                cx, cy = beads[nearest] + keep_clear * away
+            ctx.notes["jaw_x"], ctx.notes["jaw_y"] = float(cx), float(cy)
+        z = JAW_PRESS + (JAW_LENGTH - JAW_PIVOT) if press else 0.015
+        yield from turn_down(
+            ctx, arm, [cx, cy, z], (0.0, 0.0), 0.5 if press else 0.6, grip_closed=True
+        )
+
+    return phase
+
+
+def release(arm: str, *, rise: float = 0.012) -> Phase:
+    """Open the jaws and move up out of the way."""
+
+    def phase(ctx: TaskContext) -> Iterator[None]:
+        yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={arm: False})
+        yield from move(ctx, arm, ctx.targets[arm].position + [0.0, 0.0, rise], None, 0.4)
+
+    return phase
+
+
+def carry(
+    arm: str, nominal_xy: tuple[float, float], height: float, nominal_s: float = 0.8
+) -> Phase:
+    """Move a held thread to a point of the task frame (nominal x, y m) at `height` m."""
+
+    def phase(ctx: TaskContext) -> Iterator[None]:
+        xy = ctx.variation.to_world(nominal_xy) + jitter(ctx, f"carry-{arm}", 0.002)[:2]
+        yield from move(ctx, arm, [xy[0], xy[1], height], None, nominal_s)
+
+    return phase
+
+
+def grasp_beside(arm: str, holder: str, *, beads_away: int = 3) -> Phase:
+    """Grasp the thread `beads_away` beads from where `holder` holds it (toward the stitch when
+    positive), from above, in mid-air."""
+
+    def phase(ctx: TaskContext) -> Iterator[None]:
+        beads = ctx.layout.nodes(ctx.workcell)[1:]
+        held = held_beads(beads, jaw_frames(ctx.workcell, holder)[0], ctx.layout.radius)
+        centre = int(held.mean()) + 1 if len(held) else 40
+        bead = int(np.clip(centre - beads_away, 1, ctx.layout.segments))
+        p = ctx.bead_position(bead)
+        yaw = thread_heading(ctx, bead)
+        yield from turn_down(ctx, arm, p + [0.0, 0.0, ABOVE], (yaw, yaw), 0.7)
+        yield from move(ctx, arm, ctx.bead_position(bead) + [0, 0, GRASP_HEIGHT], None, 0.35)
+        yield from hold(ctx, CLOSE_TIME / ctx.time_scale, grip={arm: True})
+
+    return phase
+
+
+def held_bead(ctx: TaskContext, arm: str) -> int | None:
+    """Index (1..N) of the bead `arm` holds now, or None."""
+    beads = ctx.layout.nodes(ctx.workcell)[1:]
+    held = held_beads(beads, jaw_frames(ctx.workcell, arm)[0], ctx.layout.radius)
+    return int(round(held.mean())) + 1 if len(held) else None
+
+
+def pull_taut(
+    arm: str, *, swing: float = 0.0, extra: float = 0.003, height: float = 0.010
+) -> Phase:
+    """Draw the held thread straight from the stitch: to `extra` m beyond the held length from
+    the stitch, in the direction of the tip turned by `swing` rad about the stitch; then hold."""
+
+    def phase(ctx: TaskContext) -> Iterator[None]:
+        bead = held_bead(ctx, arm) or ctx.layout.segments // 2
+        stitch = ctx.layout.nodes(ctx.workcell)[0]
+        length = float(ctx.layout.rest_lengths[:bead].sum())
+        tip = ctx.targets[arm].position
+        h = float(np.arctan2(tip[1] - stitch[1], tip[0] - stitch[0])) + swing
+        reach = np.sqrt(max((length + extra) ** 2 - height**2, 0.0))
+        goal = stitch + reach * np.array([np.cos(h), np.sin(h), 0.0])
+        goal[2] = height
+        yield from move(ctx, arm, goal, None, 1.2)
+        yield from hold(ctx, 0.5)
+
+    return phase
+
+
+def wind(
+    winder: str,
+    other: str,
+    turns: float,
+    *,
+    radius: float = 0.008,
+    height: float = 0.005,
+    period: float = 2.0,
+    start_azimuth: float = 0.75 * np.pi,
+    roll_budget: float = 9.0,
+) -> Phase:
+    """Wrap the thread held by `winder` `turns` times around `other`'s closed jaws, pressed on
+    the pad where `place_jaws` put them, counter-clockwise from above.
+
+    The winder's jaws turn with the circle so the thread leaves them toward the other
+    instrument; the roll joint allows about 1.5 turns of that (`roll_budget` rad, wound up by a
+    grasp with `approach_turn=pi`), so the rest is spread over the circle. Leaves the peak and
+    final winding (turns) in ctx.notes["winding_turns"] and ["winding_turns_end"].
+    """
+
+    def phase(ctx: TaskContext) -> Iterator[None]:
+        cx, cy = ctx.notes["jaw_x"], ctx.notes["jaw_y"]
+        az0 = ctx.variation.heading(start_azimuth)
+        sweep = 2 * np.pi * turns
+        kappa = min(1.0, roll_budget / sweep)
+        lead = (1 - kappa) * sweep / 2
+        grasp_yaw = ctx.notes.get(f"grasp_yaw_{winder}", 0.0)
+
+        def pose(phi: float, h: float) -> tuple[np.ndarray, float]:
+            pos = np.array([cx + radius * np.cos(phi), cy + radius * np.sin(phi), h])
+            return pos, az0 + np.pi + lead + kappa * (phi - az0)
+
+        pos, yaw = pose(az0, height + 0.004)
+        offset = 2 * np.pi * round((yaw - grasp_yaw) / (2 * np.pi))
+        yield from turn_down(ctx, winder, pos, (grasp_yaw, yaw - offset), 0.8)
+        n = round(turns * ctx.duration(period) * 1000)
+        peak = 0.0
+        for k in range(n):
+            s = (k + 1) / n
+            pos, yaw = pose(az0 + sweep * s, height + 0.004 * (1 - min(1.0, 8 * s)))
+            ctx.targets[winder].position = pos
+            ctx.targets[winder].rotation = jaws_down(yaw - offset)
+            if k % 10 == 0:
+                peak = max(peak, abs(jaw_winding(ctx.workcell, other, ctx.layout)))
+            yield
+        for k in range(round(0.3 / 0.001)):
+            if k % 10 == 0:
+                peak = max(peak, abs(jaw_winding(ctx.workcell, other, ctx.layout)))
+            yield
+        ctx.notes["winding_turns"] = peak
+        ctx.notes["winding_turns_end"] = abs(jaw_winding(ctx.workcell, other, ctx.layout))
+
+    return phase
