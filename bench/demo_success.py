@@ -1,0 +1,53 @@
+"""Success rate and generation speed of the scripted demonstrations, 20 seeds per task.
+
+For each task, runs seeds 0..N-1 (with variation) in parallel processes and prints one line per
+demo, then per task the success rate, the mean simulated duration, and the wall time per demo
+normalized to 30 s of simulation on one core (the issue's bar: 10 s or less). Ends with one line
+of JSON. Usage: python bench/demo_success.py [--seeds 20] [--workers 2] [--tasks knot2,...].
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+
+import numpy as np
+
+from workcell.demo import DemoResult, run_demos
+from workcell.tasks.library import TASKS
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--tasks", default=",".join(TASKS))
+    args = parser.parse_args()
+    figures: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as out:
+        for task in args.tasks.split(","):
+            results: list[DemoResult] = run_demos(
+                task,
+                list(range(args.seeds)),
+                out,
+                workers=args.workers,
+                on_result=lambda r: print(r.summary(), flush=True),
+            )
+            rate = float(np.mean([r.success for r in results]))
+            sim = float(np.mean([r.duration_s for r in results]))
+            # each worker has a core of its own: wall per demo is per core
+            wall_per_30s = float(np.mean([r.wall_s / r.duration_s for r in results])) * 30.0
+            figures[f"{task}_success_rate"] = rate
+            figures[f"{task}_sim_s_mean"] = sim
+            figures[f"{task}_wall_s_per_30s_demo"] = wall_per_30s
+            print(
+                f"{task}: success {rate:.0%} over {len(results)} seeds, {sim:.1f} s simulated on "
+                f"average, {wall_per_30s:.1f} s wall per 30 s demo per core",
+                flush=True,
+            )
+    print(json.dumps({k: round(v, 4) for k, v in figures.items()}))
+
+
+if __name__ == "__main__":
+    main()
