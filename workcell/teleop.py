@@ -30,8 +30,8 @@ class TeleopSettings:
     """
 
     scale: float = 0.4
-    workspace_min: tuple[float, float, float] = (-0.085, -0.05, 0.0005)
-    workspace_max: tuple[float, float, float] = (0.085, 0.05, 0.08)
+    workspace_min: tuple[float, float, float] = (-0.095, -0.065, 0.0005)
+    workspace_max: tuple[float, float, float] = (0.095, 0.065, 0.08)
 
     def to_dict(self) -> dict[str, object]:
         return {

@@ -115,12 +115,27 @@ def release(arm: str, *, rise: float = 0.012) -> Phase:
 
 
 def carry(
-    arm: str, nominal_xy: tuple[float, float], height: float, nominal_s: float = 0.8
+    arm: str,
+    nominal_xy: tuple[float, float],
+    height: float,
+    nominal_s: float = 0.8,
+    *,
+    slack: float = 0.008,
 ) -> Phase:
-    """Move a held thread to a point of the task frame (nominal x, y m) at `height` m."""
+    """Move a held thread to a point of the task frame (nominal x, y m) at `height` m, or as
+    near to it as the thread allows: at least `slack` m short of the held length from the
+    stitch (a taut thread would pull out of the grasp)."""
 
     def phase(ctx: TaskContext) -> Iterator[None]:
         xy = ctx.variation.to_world(nominal_xy) + jitter(ctx, f"carry-{arm}", 0.002)[:2]
+        bead = held_bead(ctx, arm)
+        if bead is not None:
+            stitch = ctx.layout.nodes(ctx.workcell)[0]
+            room = float(ctx.layout.rest_lengths[:bead].sum()) - slack
+            horizontal = np.sqrt(max(room**2 - (height - stitch[2]) ** 2, 0.0))
+            reach = xy - stitch[:2]
+            if np.linalg.norm(reach) > horizontal:
+                xy = stitch[:2] + reach * (horizontal / np.linalg.norm(reach))
         yield from move(ctx, arm, [xy[0], xy[1], height], None, nominal_s)
 
     return phase
