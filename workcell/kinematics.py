@@ -89,9 +89,12 @@ def inverse(
     roll = math.atan2(-m[0][1], m[1][1])
     wrist_yaw = math.atan2(-m[2][0], m[2][2])
     roll += 2 * math.pi * round((previous_roll - roll) / (2 * math.pi))
-    q = np.array([yaw, pitch, insertion, roll, wrist_pitch, wrist_yaw])
-    lo = geom.joint_ranges[:, 0] + JOINT_MARGIN
-    hi = geom.joint_ranges[:, 1] - JOINT_MARGIN
-    clamped = np.minimum(np.maximum(q, lo), hi)
-    limited = tuple(int(i) for i in np.flatnonzero(clamped != q))
-    return IkResult(joints=clamped, limited=bool(limited), limited_joints=limited)
+    q = (yaw, pitch, insertion, roll, wrist_pitch, wrist_yaw)
+    clamped = []
+    limited = []
+    for i, (value, (lo, hi)) in enumerate(zip(q, geom.joint_ranges.tolist(), strict=True)):
+        inside = min(max(value, lo + JOINT_MARGIN), hi - JOINT_MARGIN)
+        clamped.append(inside)
+        if inside != value:
+            limited.append(i)
+    return IkResult(np.array(clamped), bool(limited), tuple(limited))

@@ -8,6 +8,7 @@ what the recording's `input` channel holds, so a replay needs no tremor of its o
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -185,9 +186,10 @@ class PhantomDevice:
             quat = np.asarray(sample.quat, dtype=float).reshape(4)
         except (ValueError, TypeError) as err:
             return self._refuse(t, f"unreadable input: {err}")
-        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(quat))):
+        values = position.tolist() + quat.tolist()
+        if not all(map(math.isfinite, values)):
             return self._refuse(t, f"non-finite pose position={position} quat={quat}")
-        norm = float(np.linalg.norm(quat))
+        norm = math.sqrt(sum(v * v for v in values[3:]))
         if norm < 1e-6:
             return self._refuse(t, f"zero quaternion {quat}")
         if self.tremor is not None:

@@ -97,12 +97,12 @@ class ArmTeleop:
                     self._engaged = True
                 delta = DEVICE_TO_WORLD @ (sample.position - self._anchor_device_pos)
                 wanted = self._anchor_tip_pos + self.settings.scale * delta
-                lo, hi = (
-                    np.asarray(self.settings.workspace_min),
-                    np.asarray(self.settings.workspace_max),
-                )
-                self.tip_position = np.clip(wanted, lo, hi)
-                clamped = bool(np.any(self.tip_position != wanted))
+                lo, hi = self.settings.workspace_min, self.settings.workspace_max
+                inside = [
+                    min(max(w, a), b) for w, a, b in zip(wanted.tolist(), lo, hi, strict=True)
+                ]
+                self.tip_position = np.array(inside)
+                clamped = inside != wanted.tolist()
                 turn = DEVICE_TO_WORLD @ device_rot @ self._anchor_device_rot.T @ DEVICE_TO_WORLD.T
                 self.tip_rotation = turn @ self._anchor_tip_rot
         return TipCommand(

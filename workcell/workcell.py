@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -179,9 +180,10 @@ class Workcell:
         quat = np.asarray(tip_quat, dtype=float)
         if pos.shape != (3,) or quat.shape != (4,):
             raise InputError(f"{arm} target: position {pos.shape} / quaternion {quat.shape}")
-        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
+        values = pos.tolist() + quat.tolist()
+        if not all(map(math.isfinite, values)):
             raise InputError(f"{arm} target is not finite: position {pos}, quaternion {quat}")
-        if np.linalg.norm(quat) < 1e-6:
+        if sum(v * v for v in values[3:]) < 1e-12:
             raise InputError(f"{arm} target quaternion {quat} has zero length")
         ctrl = self._controllers[arm]
         result = inverse(
@@ -199,9 +201,8 @@ class Workcell:
             for arm, ix in self.arms.items():
                 ctrl = self._controllers[arm]
                 goal = JAW_SQUEEZE if ctrl.grip_closed else JAW_OPEN
-                ctrl.jaw_target += float(
-                    np.clip(goal - ctrl.jaw_target, -JAW_SPEED * dt, JAW_SPEED * dt)
-                )
+                step = JAW_SPEED * dt
+                ctrl.jaw_target += min(max(goal - ctrl.jaw_target, -step), step)
                 self.data.ctrl[ix.grip_actuator] = ctrl.jaw_target
             mujoco.mj_step(self.model, self.data)
             # mj_step evaluates sensors and poses before integrating: the readings now in

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -25,6 +27,11 @@ def checked_rows(
         RecordingWriteError: not numeric, wrong shape, non-finite ``t`` or ``t`` going backwards;
             the message names the file, channel and field.
     """
+    if ndim == 1 and isinstance(rows, np.ndarray) and rows.shape == (spec.width,):
+        # the common case, one well-formed row per tick: checked without temporary arrays
+        t0 = float(rows[0])
+        if math.isfinite(t0) and t0 >= last_t:
+            return np.array(rows, dtype=np.float64).reshape(1, spec.width)  # a copy
     try:
         block = np.array(rows, dtype=np.float64, ndmin=1)  # a copy: callers reuse their buffers
     except (TypeError, ValueError) as exc:
