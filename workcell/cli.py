@@ -53,20 +53,28 @@ def _run_demo(args: argparse.Namespace) -> int:
             print(f"{name:14s} {spec.description}")
         return 0 if args.list else 2
     if args.task not in TASKS:
-        print(f"error: unknown task '{args.task}'; `workcell demo --list` names them",
-              file=sys.stderr)
+        print(
+            f"error: unknown task '{args.task}'; `workcell demo --list` names them", file=sys.stderr
+        )
         return 2
     seeds = list(range(args.seed, args.seed + args.n))
-    done = []
+    done: list[object] = []
+    bar = sys.stderr.isatty()  # a live progress bar for people; plain lines for logs
 
     def report(result: object) -> None:
         done.append(result)
-        bar = "#" * round(20 * len(done) / len(seeds))
-        print(f"\r[{bar:20s}] {len(done)}/{len(seeds)}", end="", file=sys.stderr, flush=True)
-        print(f"\r{result.summary()}" + " " * 10, flush=True)  # type: ignore[attr-defined]
+        if bar:
+            print("\r" + " " * 40 + "\r", end="", file=sys.stderr)
+        print(result.summary(), flush=True)  # type: ignore[attr-defined]
+        if bar:
+            filled = "#" * round(20 * len(done) / len(seeds))
+            print(f"[{filled:20s}] {len(done)}/{len(seeds)}", end="", file=sys.stderr, flush=True)
 
+    if bar:
+        print(f"[{'':20s}] 0/{len(seeds)}", end="", file=sys.stderr, flush=True)
     results = run_demos(args.task, seeds, args.out, workers=args.workers, on_result=report)
-    print(f"[{'#' * 20}] {len(results)}/{len(seeds)}", file=sys.stderr)
+    if bar:
+        print(file=sys.stderr)
     ok = sum(r.success for r in results)
     print(f"{args.task}: {ok}/{len(results)} succeeded; recordings in {args.out}")
     return 0
