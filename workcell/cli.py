@@ -14,6 +14,7 @@ import json
 import sys
 from collections.abc import Sequence
 from dataclasses import asdict
+from importlib.metadata import entry_points
 from pathlib import Path
 
 from workcell.exceptions import WorkcellError
@@ -134,6 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     replay.set_defaults(func=_run_replay)
 
     add_recording_commands(sub)
+    for entry in entry_points(group="workcell.commands"):  # learning and UI commands (ui/)
+        entry.load()(sub)
     return parser
 
 

@@ -1,0 +1,15 @@
+"""Subcommands of `workcell` that need the learning side (registered through the
+`workcell.commands` entry point, so that workcell/ never imports learning/ or ui/)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_commands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register the learning-side subcommands."""
+    try:
+        from ui.features_command import add_features_command
+    except ImportError:  # not written yet
+        return
+    add_features_command(subparsers)
