@@ -19,11 +19,14 @@ from typing import Any
 
 import numpy as np
 
+from workcell.knot_scenarios import close_through_pad, knot_determinant, thread_is_knotted
+from workcell.tasks import knot_phases as k
 from workcell.tasks import primitives as p
 from workcell.tasks.operator import Phase, TaskContext
 from workcell.thread_monitor import held_beads, jaw_frames
 
 KNOT_CENTRE = (-0.02, 0.0)  # m, nominal point of the pad where the knot is tied
+KNOT_GRASP_BEAD = 76  # the bead the left winds with; beads beyond it are the tail
 HANDOVER_POINT = (0.0, -0.012)  # m, nominal point where the thread changes hands
 TAUT_STRAIGHTNESS = 0.97  # chord / arc length from the stitch to the grasp of a taut thread
 
@@ -86,10 +89,14 @@ def _knot(turns: float) -> Callable[[], list[tuple[str, Phase]]]:
     def phases() -> list[tuple[str, Phase]]:
         return [
             ("place_jaws", p.place_jaws("right", KNOT_CENTRE, press=False)),
-            ("grasp", p.grasp("left", 76, approach_turn=np.pi)),
+            ("grasp", p.grasp("left", KNOT_GRASP_BEAD, approach_turn=np.pi)),
             ("lift", p.lift("left")),
             ("press_jaws", p.place_jaws("right", None, press=True)),
             ("wind", p.wind("left", "right", turns)),
+            ("grasp_tail", k.grasp_tail("left", "right")),
+            ("pull_through", k.pull_through("left", "right")),
+            ("tighten", k.tighten("left", "right")),
+            ("release", k.let_go("left", "right")),
         ]
 
     return phases
@@ -98,8 +105,13 @@ def _knot(turns: float) -> Callable[[], list[tuple[str, Phase]]]:
 def _knot_evaluate(bar_turns: float) -> Callable[[TaskContext], dict[str, Any]]:
     def evaluate(ctx: TaskContext) -> dict[str, Any]:
         turns = float(ctx.notes.get("winding_turns", 0.0))
+        nodes = ctx.layout.nodes(ctx.workcell)
+        knotted = thread_is_knotted(nodes)
         return {
-            "success": turns >= bar_turns,
+            "success": bool(turns >= bar_turns and knotted),
+            "knotted": bool(knotted),
+            "knot_determinant": knot_determinant(close_through_pad(nodes)),
+            "tighten_force_n": float(ctx.notes.get("tighten_force_n", 0.0)),
             "winding_turns": turns,
             "winding_turns_end": float(ctx.notes.get("winding_turns_end", 0.0)),
             "winding_bar_turns": bar_turns,
