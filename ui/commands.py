@@ -8,8 +8,6 @@ import argparse
 
 def add_commands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register the learning-side subcommands."""
-    try:
-        from ui.features_command import add_features_command
-    except ImportError:  # not written yet
-        return
+    from ui.features_command import add_features_command
+
     add_features_command(subparsers)

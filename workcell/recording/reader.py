@@ -77,6 +77,10 @@ class Recording:
     metadata: RecordingMetadata
     channels: Mapping[str, ChannelData]
 
+    def without_labels(self) -> Recording:
+        """The same recording with its ground-truth labels removed: what learners get."""
+        return Recording(self.path, self.metadata.replace(labels={}), self.channels)
+
     def channel(self, name: str) -> ChannelData:
         """Returns a channel's rows; raises UnknownFieldError listing the channels present."""
         if name not in self.channels:
