@@ -22,7 +22,10 @@ KNOT_PHASES = [
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the loops ride up the withdrawing jaws instead of sliding onto the tail (Dec 2026)",
+    reason=(
+        "seed 0 winds 1.45 turns (bar 1.5) and ties no knot; knot2 ties in 2 of seeds 0-7 "
+        "(Dec 2026): the loops often ride up the withdrawing jaws instead of onto the tail"
+    ),
 )
 def test_knot2_demo_ties_a_knot_with_phases_in_order(tmp_path) -> None:
     result = run_demo("knot2", 0, tmp_path)

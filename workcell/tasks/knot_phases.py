@@ -4,12 +4,16 @@ and both instruments pull the knot tight and let go.
 The thread is wound around the `wound` arm's jaws, pressed on the pad and pointing down, and
 held near its free end by the `holder` arm. The holder lays the tail on the pad, turned across
 its strand to the loops; the wound arm slides along the pad (pressed, so the loops cannot come
-off its jaw ends) to just beyond the tail's end, in line with it, and opens; the holder pushes
-the tail lengthwise between the open jaw ends, under the loops; the wound arm closes on it. The
-holder lets go and takes the standing strand (stitch side) next to the loops, drawing it away
-low, while the wound arm withdraws along its jaw axis so the loops slide off the jaw ends onto
-the tail; then both pull apart at a held force and let go. World frame, metres, seconds,
-newtons, radians.
+off its jaw ends) to just beyond the tail's end, turned across it, and opens. Then, as a
+surgeon watching the monitor would, it servos: the wound arm turns its open jaws across the
+tail (which swings as it is pushed) and the holder moves the tail so its last-but-one bead is
+on the jaw axis, a few times; the wound arm closes, and tries again if it holds no bead. Turns
+of the wound arm take the shorter way modulo half a turn (the jaws are symmetric) that keeps
+its roll joint off its limit: a long clockwise turn there once hit the limit and threw the
+jaws off the pad, shedding the loops. The holder lets go and takes the standing strand
+(stitch side) next to the loops, drawing it away low, while the wound arm withdraws along its
+jaw axis so the loops slide off the jaw ends onto the tail; then both pull apart at a held
+force and let go. World frame, metres, seconds, newtons, radians.
 """
 
 from __future__ import annotations
@@ -21,12 +25,14 @@ import numpy as np
 from workcell.kinematics import inverse
 from workcell.tasks.motions import CLOSE_TIME, GRASP_HEIGHT, OPEN_TIME, hold, jaws_down, move
 from workcell.tasks.operator import Phase, TaskContext
-from workcell.thread_monitor import JAW_LENGTH, winding_axis
+from workcell.thread_monitor import JAW_LENGTH, held_beads, jaw_frames, winding_axis
 
 TAIL_TURN = -np.pi / 2  # rad, the holder's turn laying the tail down (clockwise: unwinds roll)
 BEYOND_END = 0.0025  # m from the tail's end to the wound jaw axis before the tail goes in
 AIMS = 2  # times the wound arm lines up with the tail (the tail moves as it slides)
-SLIDE_IN = 0.0035  # m the holder pushes the tail lengthwise between the open jaws
+SLIDE_IN = 0.0035  # m the holder draws the tail back after a missed grasp
+TAIL_TRIES = 3  # grasps of the tail before giving up
+PUSH_STEPS = 3  # corrections of the tail's place between the open jaws
 TAIL_BEADS = 3  # beads at the end of the thread that give the tail's direction
 RISE = 0.008  # m the holder rises after letting go
 LOOP_RADIUS = 0.004  # m from the jaw axis within which a node belongs to the loops
@@ -45,10 +51,6 @@ def _heading(v: np.ndarray) -> float:
     return float(np.arctan2(v[1], v[0]))
 
 
-def _wrap(angle: float) -> float:
-    return float((angle + np.pi) % (2 * np.pi) - np.pi)
-
-
 def _yaw_of(rotation: np.ndarray) -> float:
     """Heading (rad about z) of a world-from-tip rotation's x axis."""
     return _heading(rotation[:, 0])
@@ -58,25 +60,6 @@ def _unwinding_turn(yaw_from: float, yaw_to: float) -> float:
     """The turn (rad, in (-2 pi, 0]) from one heading to another, clockwise from above: the way
     that unwinds the roll joint after a counter-clockwise `wind`."""
     return -float((yaw_from - yaw_to) % (2 * np.pi))
-
-
-def _reachable(ctx: TaskContext, arm: str, p1: np.ndarray, turn: float) -> bool:
-    """Whether `arm` can go from its target to `p1` (m) turning its jaws by `turn` (rad) and be
-    clear of its joint limits (the roll joint, chiefly) over the second half of the way."""
-    target = ctx.targets[arm]
-    p0, y0 = target.position, _yaw_of(target.rotation)
-    roll = float(ctx.workcell.joint_positions(arm)[3])
-    for s in np.linspace(0.0, 1.0, 25):  # the start may be at a limit already
-        ik = inverse(
-            ctx.workcell.geometry[arm],
-            p0 + s * (p1 - p0),
-            jaws_down(y0 + s * turn),
-            previous_roll=roll,
-        )
-        if ik.limited and s > 0.5:
-            return False
-        roll = float(ik.joints[3])
-    return True
 
 
 def turn_to(
@@ -95,6 +78,38 @@ def turn_to(
         yield
 
 
+def _half_turn(angle: float) -> float:
+    """The smallest turn (rad, in [-pi/2, pi/2)) equivalent to `angle` for symmetric jaws."""
+    return float((angle + np.pi / 2) % np.pi - np.pi / 2)
+
+
+def _free_turn(ctx: TaskContext, arm: str, goal: np.ndarray, turn: float) -> float:
+    """`turn` (rad) or the equivalent one half a turn the other way, whichever keeps `arm`'s
+    roll joint off its limit at `goal` (m)."""
+    yaw = _yaw_of(ctx.targets[arm].rotation)
+    roll = float(ctx.workcell.joint_positions(arm)[3])
+    for t in sorted((turn, turn - np.pi, turn + np.pi), key=abs):
+        ik = inverse(ctx.workcell.geometry[arm], goal, jaws_down(yaw + t), previous_roll=roll)
+        if not ik.limited:
+            return t
+    return turn
+
+
+def turn_by(
+    ctx: TaskContext, arm: str, position: np.ndarray, turn: float, nominal_s: float
+) -> Iterator[None]:
+    """Move with the jaws pointing down, turning them by `turn` (rad, counter-clockwise)."""
+    target = ctx.targets[arm]
+    p0, y0 = target.position.copy(), _yaw_of(target.rotation)
+    n = max(1, round(ctx.duration(nominal_s) * 1000))
+    for k in range(n):
+        s = (k + 1) / n
+        s = s * s * (3 - 2 * s)
+        target.position = p0 + s * (position - p0)
+        target.rotation = jaws_down(y0 + s * turn)
+        yield
+
+
 def loop_beads(ctx: TaskContext, arm: str) -> np.ndarray:
     """Indices (1..N) of the beads wound around `arm`'s jaws, anchor side first."""
     nodes = ctx.layout.nodes(ctx.workcell)
@@ -104,6 +119,11 @@ def loop_beads(ctx: TaskContext, arm: str) -> np.ndarray:
     radial = np.linalg.norm(rel - along[:, None] * z, axis=1)
     near = (radial < LOOP_RADIUS) & (along > -0.002) & (along < JAW_LENGTH + 0.003)
     return np.flatnonzero(near[1:]) + 1
+
+
+def _holds(ctx: TaskContext, arm: str) -> bool:
+    beads = ctx.layout.nodes(ctx.workcell)[1:]
+    return bool(len(held_beads(beads, jaw_frames(ctx.workcell, arm)[0], ctx.layout.radius)))
 
 
 def _tail_line(ctx: TaskContext) -> tuple[np.ndarray, np.ndarray]:
@@ -128,16 +148,27 @@ def grasp_tail(holder: str, wound: str) -> Phase:
             end, d = _tail_line(ctx)
             goal = np.r_[(end + BEYOND_END * d)[:2], pressed_z]
             yaw = _yaw_of(ctx.targets[wound].rotation)
-            yield from turn_to(
-                ctx, wound, goal, yaw + _wrap(_heading(d) - yaw), 1.5 if k == 0 else 0.6
-            )
-        yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={wound: False})
-        end, d = _tail_line(ctx)
-        axis = winding_axis(ctx.workcell, wound)[0] - end
-        miss = axis - (axis @ d) * d  # the tail's offset from the jaw axis, across it
-        miss[2] = 0.0
-        yield from move(ctx, holder, held.position + SLIDE_IN * d + miss, None, 0.6)
-        yield from hold(ctx, 1.5 * CLOSE_TIME / ctx.time_scale, grip={wound: True})
+            turn = _free_turn(ctx, wound, goal, _half_turn(_heading(d) - yaw))
+            yield from turn_by(ctx, wound, goal, turn, 1.5 if k == 0 else 0.6)
+        for _ in range(TAIL_TRIES):
+            yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={wound: False})
+            for _ in range(PUSH_STEPS):
+                # keep the open jaws across the tail, which swings as it is pushed
+                yaw = _yaw_of(ctx.targets[wound].rotation)
+                turn = _half_turn(_heading(_tail_line(ctx)[1]) - yaw)
+                here = ctx.targets[wound].position.copy()
+                yield from turn_by(ctx, wound, here, _free_turn(ctx, wound, here, turn), 0.3)
+                # servo the bead before the end onto the middle of the open jaws
+                pivot, z = winding_axis(ctx.workcell, wound)
+                miss = pivot - ctx.bead_position(ctx.layout.segments - 1)
+                miss -= (miss @ z) * z
+                miss[2] = 0.0
+                yield from move(ctx, holder, held.position + miss, None, 0.35)
+            yield from hold(ctx, 1.5 * CLOSE_TIME / ctx.time_scale, grip={wound: True})
+            if _holds(ctx, wound):
+                break
+            yield from move(ctx, holder, held.position - SLIDE_IN * _tail_line(ctx)[1], None, 0.3)
+        ctx.notes["tail_held"] = float(_holds(ctx, wound))
 
     return phase
 
