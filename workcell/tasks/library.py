@@ -25,7 +25,7 @@ from workcell.tasks import primitives as p
 from workcell.tasks.operator import Phase, TaskContext
 from workcell.thread_monitor import held_beads, jaw_frames
 
-KNOT_CENTRE = (-0.02, 0.0)  # m, nominal point of the pad where the knot is tied
+KNOT_CENTRE = (-0.01, 0.0)  # m, nominal point of the pad where the knot is tied
 KNOT_GRASP_BEAD = 76  # the bead the left winds with; beads beyond it are the tail
 HANDOVER_POINT = (0.0, -0.012)  # m, nominal point where the thread changes hands
 TAUT_STRAIGHTNESS = 0.97  # chord / arc length from the stitch to the grasp of a taut thread
@@ -124,9 +124,9 @@ TASKS: dict[str, TaskSpec] = {
     spec.name: spec
     for spec in (
         TaskSpec(
-            "knot2", "instrument tie, two throws (surgeon's knot)", _knot(1.85), _knot_evaluate(1.5)
+            "knot2", "instrument tie, two throws (surgeon's knot)", _knot(2.1), _knot_evaluate(1.5)
         ),
-        TaskSpec("knot1", "instrument tie, one throw", _knot(1.1), _knot_evaluate(0.75)),
+        TaskSpec("knot1", "instrument tie, one throw", _knot(1.4), _knot_evaluate(0.75)),
         TaskSpec(
             "handover",
             "left picks the thread up, right takes it and pulls it taut",

@@ -82,10 +82,13 @@ def turn_down(
 ) -> Iterator[None]:
     """Like `move` with the jaws pointing down, turning the yaw from yaws[0] to yaws[1] (rad).
 
-    Unlike a slerp this turns by more than half a turn when asked, winding the roll joint.
+    Unlike a slerp this turns by more than half a turn when asked, winding the roll joint. The
+    rotation starts from the current one and blends into the turning target over the move, so
+    the tip never jumps (an operator's hand does not).
     """
     target = ctx.targets[arm]
     p0, p1 = target.position.copy(), np.asarray(position, dtype=float)
+    q0 = mat_to_quat(target.rotation)
     if grip_closed is not None:
         target.grip_closed = grip_closed
     n = _ticks(ctx, nominal_s)
@@ -93,7 +96,9 @@ def turn_down(
         s = (k + 1) / n
         s = s * s * (3 - 2 * s)
         target.position = p0 + s * (p1 - p0)
-        target.rotation = jaws_down(yaws[0] + s * (yaws[1] - yaws[0]))
+        turning = mat_to_quat(jaws_down(yaws[0] + s * (yaws[1] - yaws[0])))
+        blend = min(1.0, 2.0 * s)  # reach the turning target half-way, then follow it
+        target.rotation = quat_to_mat(_slerp(q0, turning, blend))
         yield
 
 
