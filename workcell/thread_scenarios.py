@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from workcell.exceptions import InputError
-from workcell.thread_monitor import JAW_LENGTH, JAW_PIVOT, MONITOR_EVERY, ThreadMonitor
+from workcell.thread_monitor import ThreadMonitor
 from workcell.workcell import Workcell, mat_to_quat, quat_to_mat
 
 TIP_DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # wxyz: jaws pointing down, opening along world y
@@ -282,15 +282,12 @@ class WindingResult:
     """How a winding went.
 
     peak_turns, final_turns: turns around the wound arm's jaws (absolute values), the most seen
-    and after the closing hold; max_force: N, the winding arm's largest tip force; grasp_slip: m,
-    how far the grasped bead moved in the winding arm's tip frame; passed_through_jaw,
-    passed_through_pad: from the monitor; min_bead_z: m; sim_time, wall-clock-free: s simulated.
+    and after the closing hold; passed_through_jaw, passed_through_pad: from the monitor;
+    min_bead_z: m; sim_time: s simulated.
     """
 
     peak_turns: float
     final_turns: float
-    max_force: float
-    grasp_slip: float
     passed_through_jaw: bool
     passed_through_pad: bool
     min_bead_z: float
@@ -303,94 +300,37 @@ def wind_around(
     other_arm: str,
     turns: float,
     *,
-    centre: npt.ArrayLike = (-0.02, 0.0),
-    radius: float = 0.008,
-    height: float = 0.005,
-    end_height: float | None = None,
-    period: float = 2.0,
+    centre: tuple[float, float] = (-0.02, 0.0),
     bead_index: int = 76,
-    jaw_lift: float = -0.0002,
-    start_azimuth: float = 0.75 * np.pi,
-    roll_budget: float = 9.0,
-    settle_time: float = 0.5,
+    radius: float = 0.008,
+    period: float = 2.0,
 ) -> WindingResult:
-    """Wrap the thread `turns` times around `other_arm`'s closed jaws, counter-clockwise from above.
-
-    The other arm rests its closed jaws pointing down at `centre` (x, y, m), their ends
-    `jaw_lift` m above the pad: the default presses them 0.2 mm into it, because loops that the
-    thread's tension drags down slipped under jaw ends held 0.5 mm above it (2 runs in 10).
-    Keep `centre` 8 mm or more from the thread, or the jaws may pin it to the pad. The winding
-    arm picks bead `bead_index`
-    (near the free end: a short tail, the rest is the slack the loops use up) and circles the
-    jaw axis at `radius` m, its tip `height` m above the pad (4 mm higher at the start,
-    descending to `end_height`), one turn per `period` s. Its jaws turn with the circle so the
-    thread leaves them pointing at the other instrument; the roll joint allows about 1.5 turns
-    of that (`roll_budget` rad), so the
-    difference is spread evenly over the circle.
+    """Wrap the thread `turns` times around `other_arm`'s closed jaws, pressed on the pad at
+    `centre` (x, y m), with the task primitives of `workcell.tasks` (no variation): place the
+    jaws, grasp bead `bead_index`, lift, press the jaws, wind at `radius` m, `period` s a turn.
     """
+    from workcell.tasks import primitives as p
+    from workcell.tasks.direct import run_direct
+
     w = monitor.workcell
     monitor.wound_arm = other_arm
     t0 = w.time
-    cx, cy = np.asarray(centre, dtype=float)
-    jaw_tip_z = jaw_lift + (JAW_LENGTH - JAW_PIVOT)  # tip site above the jaw ends
-    move_tip(monitor, other_arm, (cx, cy, 0.015), TIP_DOWN, 0.5, grip_closed=True)
-    # The winding arm comes in with yaw turned half a turn the other way: sweeping it back winds
-    # the roll joint toward the end of its range that the circle then unwinds.
-    grasp = grasp_thread(
-        monitor, winding_arm, bead_index, approach_yaw=grasp_yaw_offset(monitor, bead_index)
-    )
-    move_tip(monitor, other_arm, (cx, cy, jaw_tip_z), TIP_DOWN, 0.4, grip_closed=True)
-    bead = monitor.layout.bead_bodies[bead_index - 1]
-    sweep = 2 * np.pi * turns
-    kappa = min(1.0, roll_budget / sweep)
-    yaw_lead = (1 - kappa) * sweep / 2
-
-    def pose(phi: float, h: float) -> tuple[np.ndarray, float]:
-        pos = np.array([cx + radius * np.cos(phi), cy + radius * np.sin(phi), h])
-        yaw = start_azimuth + np.pi + yaw_lead + kappa * (phi - start_azimuth)
-        return pos, yaw
-
-    pos, yaw = pose(start_azimuth, height + 0.004)
-    sweep_tip(
+    run_direct(
         monitor,
-        winding_arm,
-        pos,
-        (grasp.yaw, yaw - 2 * np.pi * round((yaw - grasp.yaw) / (2 * np.pi))),
-        0.8,
-        grip_closed=True,
+        [
+            ("place_jaws", p.place_jaws(other_arm, centre, press=False)),
+            ("grasp", p.grasp(winding_arm, bead_index, approach_turn=np.pi)),
+            ("lift", p.lift(winding_arm)),
+            ("press_jaws", p.place_jaws(other_arm, None, press=True)),
+            ("wind", p.wind(winding_arm, other_arm, turns, radius=radius, period=period)),
+        ],
     )
-    yaw_offset = 2 * np.pi * round((yaw - grasp.yaw) / (2 * np.pi))
-    end_height = height if end_height is None else end_height
-    n = round(turns * period * 1000)
-    offset0 = bead_in_tip_frame(w, winding_arm, bead)
-    max_force, slip = 0.0, 0.0
-    for k in range(n):
-        s = (k + 1) / n
-        pos, yaw = pose(
-            start_azimuth + sweep * s,
-            height + 0.004 * (1 - min(1, 8 * s)) + (end_height - height) * s,
-        )
-        w.set_target(winding_arm, pos, yaw_quat(yaw - yaw_offset), grip_closed=True)
-        monitor.step()
-        max_force = max(max_force, float(np.linalg.norm(w.tip_force(winding_arm))))
-        if k % MONITOR_EVERY == 0:
-            slip = max(
-                slip, float(np.linalg.norm(bead_in_tip_frame(w, winding_arm, bead) - offset0))
-            )
-    hold(monitor, settle_time)
     monitor.sample()
     return WindingResult(
         peak_turns=float(np.max(np.abs(monitor.turns))),
         final_turns=float(abs(monitor.turns[-1])),
-        max_force=max_force,
-        grasp_slip=slip,
         passed_through_jaw=monitor.passed_through_jaw,
         passed_through_pad=monitor.passed_through_pad,
         min_bead_z=monitor.min_bead_z,
         sim_time=w.time - t0,
     )
-
-
-def grasp_yaw_offset(monitor: ThreadMonitor, bead_index: int) -> float:
-    """Approach yaw half a turn counter-clockwise of the thread's heading at the bead, rad."""
-    return thread_yaw(monitor, bead_index) + np.pi
