@@ -23,8 +23,8 @@ KNOT_PHASES = [
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "seed 0 winds 1.45 turns (bar 1.5) and ties no knot; knot2 ties in 2 of seeds 0-7 "
-        "(Dec 2026): the loops often ride up the withdrawing jaws instead of onto the tail"
+        "knot2 winds past its bar but ties a knot on 1 of seeds 0-3 (Dec 2026): the tight "
+        "loops ride up the withdrawing jaws instead of sliding onto the tail"
     ),
 )
 def test_knot2_demo_ties_a_knot_with_phases_in_order(tmp_path) -> None:

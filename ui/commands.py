@@ -9,5 +9,7 @@ import argparse
 def add_commands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register the learning-side subcommands."""
     from ui.features_command import add_features_command
+    from ui.match_command import add_match_command
 
     add_features_command(subparsers)
+    add_match_command(subparsers)
