@@ -1,0 +1,119 @@
+"""Boundary detection: planted boundaries, a smooth segment, label stripping, the handover F1."""
+
+from __future__ import annotations
+
+import glob
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from learning.boundary_metrics import score_boundaries
+from learning.segmentation import detect_boundaries
+
+RATE_HZ = 500.0
+SAMPLES = Path(__file__).resolve().parents[1] / "recordings" / "samples"
+
+
+def _smoothstep_path(plan: list[tuple[float, np.ndarray]], rng: np.random.Generator):
+    """Rest-to-rest straight moves (duration s, displacement m) with 0.2 mm tremor, and times."""
+    pieces = [np.zeros((1, 3))]
+    for duration, step in plan:
+        s = np.linspace(0.0, 1.0, int(duration * RATE_HZ) + 1)[1:]
+        s = s * s * (3 - 2 * s)
+        pieces.append(pieces[-1][-1] + s[:, None] * step)
+    pos = np.concatenate(pieces)
+    t = np.arange(len(pos)) / RATE_HZ
+    tremor = 2e-4 * np.sin(2 * np.pi * 10.0 * t)[:, None] * rng.normal(size=3)
+    return t, pos + tremor
+
+
+def test_planted_pauses_found_within_150_ms_and_none_inside_a_move():
+    rng = np.random.default_rng(3)
+    still = np.zeros(3)
+    plan = [
+        (0.5, still),
+        (1.2, np.array([0.05, 0.0, 0.0])),
+        (0.3, still),
+        (0.9, np.array([0.0, 0.04, 0.01])),
+        (0.2, still),
+        (1.5, np.array([-0.03, -0.02, 0.0])),  # one smooth move: no boundary inside
+        (0.5, still),
+    ]
+    t, pos = _smoothstep_path(plan, rng)
+    idle = np.tile([0.1, 0.0, 0.0], (len(t), 1))
+    truth = np.cumsum([d for d, _ in plan])[:-1]  # every change between moving and resting
+    seg = detect_boundaries(t, [pos, idle])
+    score = score_boundaries(seg.boundaries, truth)
+    assert score.true_positives == len(truth), (seg.boundaries, truth)
+    assert score.detected == len(truth), (
+        seg.boundaries
+    )  # nothing inside the 1.5 s move or the rests
+
+
+def test_gripper_opening_is_a_boundary_and_closing_hold_ends_between_settle_and_restart():
+    rng = np.random.default_rng(4)
+    plan = [(1.0, np.array([0.03, 0.0, 0.0])), (1.0, np.zeros(3)), (1.0, np.array([0, 0, 0.02]))]
+    t, pos = _smoothstep_path(plan, rng)
+    grip = np.full(len(t), 0.55)
+    close = (t >= 1.05) & (t < 1.25)
+    grip[close] = 0.55 - (t[close] - 1.05) / 0.2 * 0.53
+    grip[t >= 1.25] = 0.02
+    seg = detect_boundaries(t, [pos], grips=[grip])
+    # Move ends at 1.0 (dropped: the jaws close in the dwell), hold end between 1.25 and 2.0.
+    assert not np.any(np.abs(seg.boundaries - 1.0) < 0.05), seg.boundaries
+    assert "grip_closed" in seg.kinds
+    closed = seg.boundaries[list(seg.kinds).index("grip_closed")]
+    assert 1.25 <= closed <= 2.0
+    assert np.any(np.abs(seg.boundaries - 2.0) < 0.15)
+
+
+def test_smooth_circle_has_no_boundaries():
+    t = np.arange(0.0, 6.0, 1.0 / RATE_HZ)
+    pos = 0.03 * np.stack([np.cos(t), np.sin(t), 0.1 * t], axis=1)
+    seg = detect_boundaries(t, [pos])
+    assert seg.boundaries.tolist() == [0.0]  # moving from the first sample: only the start
+
+
+def _fields(rec):
+    s = rec.samples
+    arms = ("left", "right")
+    return (
+        s.t,
+        [s.field(f"{a}/tip_pos") for a in arms],
+        [s.field(f"{a}/grip") for a in arms],
+        [s.field(f"{a}/force") for a in arms],
+    )
+
+
+def _truth(rec) -> np.ndarray:
+    return np.unique([p[k] for p in rec.metadata.labels["phases"] for k in ("start_s", "end_s")])
+
+
+def test_label_stripping_gives_identical_boundaries():
+    from workcell.recording import load_recording
+
+    rec = load_recording(SAMPLES / "handover_seed0000.mcap")
+    t, pos, grips, forces = _fields(rec)
+    a = detect_boundaries(t, pos, grips=grips, forces=forces)
+    t, pos, grips, forces = _fields(rec.without_labels())
+    b = detect_boundaries(t, pos, grips=grips, forces=forces)
+    np.testing.assert_array_equal(a.boundaries, b.boundaries)
+    assert a.kinds == b.kinds
+
+
+@pytest.mark.parametrize("pattern", ["handover_seed*.mcap", "handover_back_seed*.mcap"])
+def test_handover_samples_reach_boundary_f1_0_8_within_150_ms(pattern):
+    from workcell.recording import load_recording
+
+    files = sorted(glob.glob(str(SAMPLES / pattern)))
+    assert files
+    total = None
+    for f in files:
+        rec = load_recording(f)
+        t, pos, grips, forces = _fields(rec.without_labels())
+        found = detect_boundaries(t, pos, grips=grips, forces=forces).boundaries
+        score = score_boundaries(found, _truth(rec), tolerance_s=0.15)
+        total = score if total is None else total + score
+    assert total is not None
+    assert total.f1 >= 0.8, total
