@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workcell.knot_scenarios import (
+from workcell.knot_check import (
     PROJECTIONS,
     close_through_pad,
     knot_determinant,

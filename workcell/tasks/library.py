@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from workcell.knot_scenarios import close_through_pad, knot_determinant, thread_is_knotted
+from workcell.knot_check import close_through_pad, knot_determinant, thread_is_knotted
 from workcell.tasks import knot_phases as k
 from workcell.tasks import primitives as p
 from workcell.tasks.operator import Phase, TaskContext

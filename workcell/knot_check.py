@@ -1,4 +1,4 @@
-"""Knots in the suture thread: a knot check on any polyline, and scripted instrument ties.
+"""Knots in the suture thread: a knot check on any polyline (the thread closed through the pad).
 
 The knot check closes the open thread through the pad (both ends straight down to a plane below
 it, joined there): the pad is impenetrable to the thread, so this closure cannot interleave with
