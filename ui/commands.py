@@ -9,7 +9,9 @@ import argparse
 def add_commands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register the learning-side subcommands."""
     from ui.features_command import add_features_command
+    from ui.learn_command import add_learn_commands
     from ui.match_command import add_match_command
 
     add_features_command(subparsers)
     add_match_command(subparsers)
+    add_learn_commands(subparsers)

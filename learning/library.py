@@ -1,0 +1,317 @@
+"""The incremental primitive library: learn one demonstration at a time.
+
+`Library.learn(demo)` segments the demonstration (`learning/segmentation.py`, boundaries shared
+by both arms, segments taken per arm so the arms' segments may overlap in time), drops the
+still ones, matches each against the primitives (`learning/primitives.py`), makes unmatched
+ones new primitives, then updates the values, fuses, splits and prunes; every change is returned
+as a `Change` and appended to `Library.log`. The update rule is in docs/learning-library.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from learning.exceptions import LearningError
+from learning.primitives import Primitive, Segment, curve_distance, describe_segment
+from learning.segmentation import detect_boundaries
+
+MIN_EXTENT_M = 0.003  # m, bounding-box diagonal below which a segment is still (path length
+# is not used: tremor adds to it in proportion to the duration)
+MIN_SEGMENT_S = 0.15  # s, shorter segments are boundary jitter
+
+
+@dataclass(frozen=True)
+class ArmTrack:
+    """One arm's signals: pos (N, 3) m, quat (N, 4) wxyz, force (N, 3) N, grip (N,) jaw opening."""
+
+    pos: np.ndarray
+    quat: np.ndarray
+    force: np.ndarray
+    grip: np.ndarray
+
+
+@dataclass(frozen=True)
+class Demonstration:
+    """A demonstration without labels: its name, the skill the operator named, t (N,) s, arms."""
+
+    name: str
+    skill: str
+    t: np.ndarray
+    arms: dict[str, ArmTrack]
+
+
+@dataclass(frozen=True)
+class Change:
+    """One logged change: kind ("create", "instance", "fuse", "split", "prune"), ids, reason."""
+
+    kind: str
+    primitives: tuple[int, ...]
+    reason: str
+    demo: str = ""
+    numbers: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LibraryConfig:
+    """Learning options; the defaults are documented in docs/learning-library.md."""
+
+    alpha: float = 0.3  # value step, V <- V + alpha (r - V)
+    initial_value: float = 0.5
+    prune_value: float = 0.2  # pruned below this ...
+    min_updates: int = 3  # ... after at least this many updates
+    fuse_distance: float = 0.1  # means closer than this fuse
+    split_min: int = 3  # each side of a split needs this many instances
+    split_gap: float = 3.0  # between-cluster / within-cluster mean distance to split
+    threshold_scale: float = 1.0  # multiplies each primitive's adaptive threshold
+
+
+@dataclass
+class Library:
+    """Primitives, the demonstrations learned and the change log."""
+
+    primitives: dict[int, Primitive] = field(default_factory=dict)
+    demos: list[str] = field(default_factory=list)
+    log: list[Change] = field(default_factory=list)
+    next_id: int = 1
+    config: LibraryConfig = field(default_factory=LibraryConfig)
+
+    def segments(self, demo: Demonstration) -> list[Segment]:
+        """The moving per-arm segments of a demonstration, in time order."""
+        t = np.asarray(demo.t, dtype=np.float64)
+        if t.ndim != 1 or t.size < 8 or not demo.arms:
+            raise LearningError(f"{demo.name}: need >= 8 samples and one arm, got {t.size}")
+        arms = list(demo.arms.items())
+        seg = detect_boundaries(
+            t,
+            [a.pos for _, a in arms],
+            grips=[a.grip for _, a in arms],
+            forces=[a.force for _, a in arms],
+        )
+        cuts = np.unique(np.concatenate([[t[0]], seg.boundaries, [t[-1]]]))
+        idx = np.searchsorted(t, cuts)
+        out = []
+        for name, arm in arms:
+            g = np.asarray(arm.grip, dtype=np.float64)
+            lo, hi = np.percentile(g, [5, 95])
+            closed = g < lo + 0.5 * (hi - lo) if hi - lo > 1e-9 else np.zeros(g.size, bool)
+            for i0, j in zip(idx[:-1], idx[1:], strict=True):
+                i1 = min(int(j), t.size - 1)
+                if i1 - i0 < 4 or t[i1] - t[i0] < MIN_SEGMENT_S:
+                    continue
+                extent = float(np.linalg.norm(np.ptp(arm.pos[i0 : i1 + 1], axis=0)))
+                if extent < MIN_EXTENT_M:
+                    continue
+                sl = slice(int(i0), i1 + 1)
+                out.append(
+                    describe_segment(
+                        t[sl],
+                        arm.pos[sl],
+                        arm.quat[sl],
+                        arm.force[sl],
+                        (bool(closed[i0]), bool(closed[i1])),
+                        source=(demo.name, name, float(t[i0]), float(t[i1])),
+                    )
+                )
+        return out
+
+    def best_match(self, seg: Segment) -> tuple[Primitive | None, float]:
+        """The nearest primitive and its distance (inf when there is none)."""
+        best: tuple[Primitive | None, float] = (None, float("inf"))
+        for p in self.primitives.values():
+            d = curve_distance(seg, p.mean())
+            if d < best[1]:
+                best = (p, d)
+        return best
+
+    def learn(self, demo: Demonstration) -> list[Change]:
+        """Learn one demonstration; returns the changes it made (also appended to `log`)."""
+        changes: list[Change] = []
+        before = set(self.primitives)
+        matched: set[int] = set()
+        for seg in self.segments(demo):
+            p, d = self.best_match(seg)
+            src = {"t0_s": seg.source[2], "t1_s": seg.source[3]}
+            if p is not None and d <= (tau := self.config.threshold_scale * p.threshold()):
+                p.add(seg, demo.skill)
+                matched.add(p.id)
+                changes.append(
+                    Change(
+                        "instance",
+                        (p.id,),
+                        f"{seg.source[1]} segment within threshold",
+                        demo.name,
+                        {"distance": d, "threshold": tau, **src},
+                    )
+                )
+            else:
+                new = Primitive(self.next_id, [seg], [demo.skill], self.config.initial_value)
+                nearest = {"nearest": d, **src} if np.isfinite(d) else src  # JSON has no inf
+                self.primitives[new.id] = new
+                self.next_id += 1
+                changes.append(
+                    Change(
+                        "create",
+                        (new.id,),
+                        f"{seg.source[1]} segment matched no primitive",
+                        demo.name,
+                        nearest,
+                    )
+                )
+        self._update_values(demo, before, matched)
+        changes += self._fuse(demo.name) + self._split(demo.name) + self._prune(demo.name)
+        self.demos.append(demo.name)
+        self.log += changes
+        return changes
+
+    def _update_values(self, demo: Demonstration, before: set[int], matched: set[int]) -> None:
+        """V <- V + alpha (r - V) with r = 1 if matched, 0 if not, for the primitives that
+        existed before this demonstration and were seen in its skill."""
+        a = self.config.alpha
+        for pid in before:
+            p = self.primitives[pid]
+            if demo.skill in p.skills:
+                p.value += a * (float(pid in matched) - p.value)
+                p.updates += 1
+
+    def approve(self, pid: int, approved: bool) -> None:
+        """Operator evidence on a completion built from primitive `pid` (same update rule)."""
+        p = self.primitives[pid]
+        p.value += self.config.alpha * (float(approved) - p.value)
+        p.updates += 1
+
+    def _fuse(self, demo: str) -> list[Change]:
+        changes = []
+        merged = True
+        while merged:
+            merged = False
+            ids = sorted(self.primitives)
+            for i, a in enumerate(ids):
+                for b in ids[i + 1 :]:
+                    pa, pb = self.primitives[a], self.primitives[b]
+                    d = curve_distance(pb.mean(), pa.mean())
+                    if d < self.config.fuse_distance:
+                        for s, skill in zip(pb.instances, pb.instance_skills, strict=True):
+                            pa.add(s, skill)
+                        n = len(pa.instances)
+                        pa.value = (
+                            (n - len(pb.instances)) * pa.value + len(pb.instances) * pb.value
+                        ) / n
+                        pa.updates = max(pa.updates, pb.updates)
+                        del self.primitives[b]
+                        changes.append(
+                            Change(
+                                "fuse",
+                                (a, b),
+                                f"means {d:.3f} apart, below {self.config.fuse_distance}",
+                                demo,
+                                {"distance": d},
+                            )
+                        )
+                        merged = True
+                        break
+                if merged:
+                    break
+        return changes
+
+    def _split(self, demo: str) -> list[Change]:
+        changes = []
+        k = self.config.split_min
+        for pid in sorted(self.primitives):
+            p = self.primitives[pid]
+            n = len(p.instances)
+            if n < 2 * k:
+                continue
+            dist = np.array([[curve_distance(x, y) for y in p.instances] for x in p.instances])
+            dist = np.minimum(dist, dist.T)
+            labels = _two_medoids(dist)
+            if labels is None or min(labels.sum(), n - labels.sum()) < k:
+                continue
+            within = np.mean([dist[np.ix_(labels == c, labels == c)].mean() for c in (0, 1)])
+            between = float(dist[np.ix_(labels == 0, labels == 1)].mean())
+            if not np.isfinite(between) or between <= self.config.split_gap * max(within, 1e-9):
+                continue
+            pairs = list(zip(p.instances, p.instance_skills, strict=True))
+            moved = [x for x, c in zip(pairs, labels, strict=True) if c == 1]
+            kept = [x for x, c in zip(pairs, labels, strict=True) if c == 0]
+            p.instances, p.instance_skills = [x[0] for x in kept], [x[1] for x in kept]
+            new = Primitive(self.next_id, [moved[0][0]], [moved[0][1]], p.value, p.updates)
+            for s, skill in moved[1:]:
+                new.add(s, skill)
+            self.primitives[new.id] = new
+            self.next_id += 1
+            changes.append(
+                Change(
+                    "split",
+                    (pid, new.id),
+                    f"instances form two clusters "
+                    f"(between {between:.3f} > {self.config.split_gap} x within "
+                    f"{within:.3f})",
+                    demo,
+                    {"between": between, "within": float(within)},
+                )
+            )
+        return changes
+
+    def _prune(self, demo: str) -> list[Change]:
+        changes = []
+        for pid in sorted(self.primitives):
+            p = self.primitives[pid]
+            if p.value < self.config.prune_value and p.updates >= self.config.min_updates:
+                del self.primitives[pid]
+                changes.append(
+                    Change(
+                        "prune",
+                        (pid,),
+                        f"value {p.value:.3f} below "
+                        f"{self.config.prune_value} after {p.updates} updates",
+                        demo,
+                        {"value": p.value},
+                    )
+                )
+        return changes
+
+    def summary(self) -> dict[str, Any]:
+        """Plain numbers describing the library (for printing)."""
+        return {
+            "demos": list(self.demos),
+            "primitives": [
+                {
+                    "id": p.id,
+                    "instances": len(p.instances),
+                    "skills": dict(p.skills),
+                    "value": p.value,
+                    "updates": p.updates,
+                    "grip": list(p.grip),
+                    "threshold": p.threshold(),
+                    "ranges": {k: list(v) for k, v in p.ranges().items()},
+                }
+                for p in self.primitives.values()
+            ],
+        }
+
+
+def _two_medoids(dist: np.ndarray, iters: int = 20) -> np.ndarray | None:
+    """Labels (0/1) of a 2-medoids clustering of a distance matrix, seeded by its farthest pair."""
+    finite = np.where(np.isfinite(dist), dist, np.nanmax(np.where(np.isfinite(dist), dist, 0)) * 10)
+    i, j = np.unravel_index(np.argmax(finite), finite.shape)
+    if i == j:
+        return None
+    medoids = [int(i), int(j)]
+    labels = np.zeros(len(dist), dtype=int)
+    for _ in range(iters):
+        labels = (finite[:, medoids[1]] < finite[:, medoids[0]]).astype(int)
+        new = [
+            int(
+                np.flatnonzero(labels == c)[
+                    np.argmin(finite[np.ix_(labels == c, labels == c)].sum(axis=1))
+                ]
+            )
+            for c in (0, 1)
+        ]
+        if new == medoids:
+            break
+        medoids = new
+    return labels

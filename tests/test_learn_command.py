@@ -1,0 +1,56 @@
+"""`workcell learn` and `workcell library` on the sample recordings."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from workcell.cli import main
+
+SAMPLES = Path(__file__).resolve().parents[1] / "recordings" / "samples"
+
+
+def test_learn_two_handovers_then_show(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    lib = tmp_path / "lib.json"
+    first, second = SAMPLES / "handover_seed0000.mcap", SAMPLES / "handover_seed0001.mcap"
+    assert main(["learn", str(first), "--library", str(lib), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["learned"] == [first.name] and out["skipped"] == []
+    created = out["primitives"]
+    assert created == 6 and all(c["kind"] == "create" for c in out["changes"])
+    assert main(["learn", str(first), str(second), "--library", str(lib), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["skipped"] == [first.name] and out["learned"] == [second.name]
+    kinds = [c["kind"] for c in out["changes"]]
+    # the second handover reuses the first one's primitives for 4 of its 6 moving segments
+    assert kinds.count("instance") >= 4 and len(kinds) == 6
+    assert main(["library", str(lib), "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["demos"] == [first.name, second.name]
+    assert len(shown["primitives"]) == out["primitives"]
+    assert all(set(p["skills"]) == {"handover"} for p in shown["primitives"])
+    assert main(["library", str(lib)]) == 0
+    assert "primitives from 2 demos" in capsys.readouterr().out
+
+
+def test_learn_a_directory_prints_the_changes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    lib = tmp_path / "lib.json"
+    assert main(["learn", str(SAMPLES), "--library", str(lib)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1].startswith("learned 5 demos:") and str(lib) in lines[-1]
+    assert any(": instance [" in line for line in lines)
+    assert any(": create [" in line for line in lines)
+
+
+def test_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    lib = tmp_path / "lib.json"
+    assert main(["learn", str(tmp_path / "missing.mcap"), "--library", str(lib)]) == 2
+    assert "no such file" in capsys.readouterr().err
+    lib.write_text(json.dumps({"format": "skill-workcell-primitive-library", "version": 99}))
+    assert main(["learn", str(SAMPLES / "handover_seed0000.mcap"), "--library", str(lib)]) == 2
+    assert "newer" in capsys.readouterr().err
+    assert main(["library", str(tmp_path / "none.json")]) == 2

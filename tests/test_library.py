@@ -1,0 +1,120 @@
+"""The incremental library on synthetic demonstrations with planted primitives."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from learning.library import ArmTrack, Demonstration, Library, LibraryConfig
+
+RATE_HZ = 200.0
+DWELL_S = 0.3  # s, still between moves: the segmentation's dwell cue separates them
+
+
+def shape(name: str, u: np.ndarray) -> np.ndarray:
+    """(N, 3) path, m, of a planted primitive at path parameter u in [0, 1]."""
+    if name == "arc":  # half circle, radius 2 cm, lifting 1 cm
+        a = np.pi * u
+        return np.column_stack([0.02 * (1 - np.cos(a)), 0.02 * np.sin(a), 0.01 * u])
+    if name == "zigzag":  # 4 cm line with a 1.5 cm S across it
+        return np.column_stack([0.04 * u, 0.015 * np.sin(2 * np.pi * u), 0.0 * u])
+    if name == "helix":  # two turns of radius 1 cm over 3 cm
+        a = 4 * np.pi * u
+        return np.column_stack([0.01 * np.cos(a) - 0.01, 0.01 * np.sin(a), 0.03 * u])
+    raise ValueError(name)
+
+
+def synthetic_demo(
+    name: str, skill: str, moves: list[str], seed: int, *, duration_s: float = 1.0
+) -> Demonstration:
+    """One arm performing `moves` (smoothstep timing, dwells between), in a random world pose."""
+    rng = np.random.default_rng(seed)
+    world = Rotation.random(random_state=seed).as_matrix()
+    n_dwell = int(DWELL_S * RATE_HZ)
+    parts, quats = [np.zeros((n_dwell, 3))], [np.zeros((n_dwell, 3))]
+    for m in moves:
+        n = int(duration_s * rng.uniform(0.9, 1.1) * RATE_HZ)
+        u = np.linspace(0.0, 1.0, n)
+        s = u * u * (3 - 2 * u)
+        path = shape(m, s) * rng.uniform(0.95, 1.05) + parts[-1][-1]
+        rotvec = quats[-1][-1] + np.outer(s, [0.0, 0.0, 0.5 if m == "arc" else -0.3])
+        parts += [path, np.repeat(path[-1:], n_dwell, axis=0)]
+        quats += [rotvec, np.repeat(rotvec[-1:], n_dwell, axis=0)]
+    pos = np.concatenate(parts) @ world.T + rng.normal(0, 1.0, 3)
+    pos += rng.normal(0.0, 5e-5, pos.shape)  # tremor-sized noise, m
+    xyzw = Rotation.from_matrix(world) * Rotation.from_rotvec(np.concatenate(quats))
+    quat = np.roll(xyzw.as_quat(), 1, axis=1)  # wxyz
+    force = rng.normal(0.0, 0.01, pos.shape)
+    t = np.arange(len(pos)) / RATE_HZ
+    arm = ArmTrack(pos, quat, force, np.ones(len(pos)))
+    return Demonstration(name, skill, t, {"left": arm})
+
+
+def test_planted_segment_becomes_one_primitive_with_all_its_instances() -> None:
+    lib = Library()
+    for i in range(4):
+        lib.learn(synthetic_demo(f"d{i}", "reach", ["arc", "zigzag"], seed=i))
+    assert len(lib.primitives) == 2
+    assert sorted(len(p.instances) for p in lib.primitives.values()) == [4, 4]
+    assert all(p.skills == {"reach": 4} for p in lib.primitives.values())
+    kinds = [c.kind for c in lib.log]
+    assert kinds.count("create") == 2 and kinds.count("instance") == 6
+    # both matched in all three later demos: V = 1 - 0.5 * 0.7^3
+    assert all(abs(p.value - (1 - 0.5 * 0.7**3)) < 1e-12 for p in lib.primitives.values())
+
+
+def test_unrelated_segment_becomes_a_new_primitive() -> None:
+    lib = Library()
+    lib.learn(synthetic_demo("d0", "reach", ["arc", "zigzag"], seed=0))
+    changes = lib.learn(synthetic_demo("d1", "reach", ["arc", "helix"], seed=1))
+    assert [c.kind for c in changes] == ["instance", "create"]
+    assert changes[1].numbers["nearest"] > 0.6  # far beyond any threshold (<= 0.6)
+    assert len(lib.primitives) == 3
+
+
+def test_unused_primitive_is_pruned_by_value() -> None:
+    lib = Library()
+    lib.learn(synthetic_demo("d0", "reach", ["arc", "zigzag"], seed=0))
+    zig = max(lib.primitives)
+    for i in range(1, 3):
+        lib.learn(synthetic_demo(f"d{i}", "reach", ["arc"], seed=i))
+        assert zig in lib.primitives
+    changes = lib.learn(synthetic_demo("d3", "reach", ["arc"], seed=3))
+    prune = [c for c in changes if c.kind == "prune"]
+    assert [c.primitives for c in prune] == [(zig,)]
+    assert abs(prune[0].numbers["value"] - 0.5 * 0.7**3) < 1e-12
+    # a demonstration of another skill is no evidence against a primitive
+    lib2 = Library()
+    lib2.learn(synthetic_demo("d0", "reach", ["arc", "zigzag"], seed=0))
+    for i in range(1, 5):
+        lib2.learn(synthetic_demo(f"d{i}", "other", ["helix"], seed=i))
+    assert all(p.updates == 0 for p in lib2.primitives.values() if "reach" in p.skills)
+
+
+def test_close_primitives_fuse_when_forced() -> None:
+    demos = [synthetic_demo(f"d{i}", "reach", ["arc", "zigzag"], seed=i) for i in range(2)]
+    apart = Library(config=LibraryConfig(threshold_scale=0.01, fuse_distance=0.0))
+    for d in demos:
+        apart.learn(d)
+    assert len(apart.primitives) == 4
+    fused = Library(config=LibraryConfig(threshold_scale=0.01, fuse_distance=0.3))
+    for d in demos:
+        fused.learn(d)
+    assert len(fused.primitives) == 2
+    fuses = [c for c in fused.log if c.kind == "fuse"]
+    assert len(fuses) == 2 and all(c.numbers["distance"] < 0.3 for c in fuses)
+    assert sorted(len(p.instances) for p in fused.primitives.values()) == [2, 2]
+
+
+def test_primitive_with_two_clusters_splits() -> None:
+    lib = Library(config=LibraryConfig(threshold_scale=100.0))  # everything matches
+    for i in range(2):
+        lib.learn(synthetic_demo(f"d{i}", "reach", ["arc", "zigzag"], seed=i))
+    assert len(lib.primitives) == 1
+    changes = lib.learn(synthetic_demo("d2", "reach", ["arc", "zigzag"], seed=2))
+    splits = [c for c in changes if c.kind == "split"]
+    assert len(splits) == 1 and splits[0].numbers["between"] > 3 * splits[0].numbers["within"]
+    assert sorted(len(p.instances) for p in lib.primitives.values()) == [3, 3]
+    # each side holds one shape: the arc instances are closer to each other than to the zigzags
+    ext = [sorted(s.params()["rotation_rad"] for s in p.instances) for p in lib.primitives.values()]
+    assert all(np.ptp(e) < 0.2 for e in ext)

@@ -1,0 +1,149 @@
+"""`workcell learn RECORDING_OR_DIR... --library LIB` and `workcell library LIB [--json]`.
+
+`learn` updates the primitive library on disk (docs/learning-library.md) with each recording
+(a directory stands for its *.mcap files, sorted), under the library's lock, and prints every
+change. The skill of a demonstration is its recording's task name; learners get the recording
+without labels. A recording already in the library (same file name) is skipped.
+
+`library --json` prints the object of `Library.summary()`:
+    {"demos": [name, ...], "primitives": [{"id", "instances", "skills": {skill: n}, "value",
+     "updates", "grip": [closed_start, closed_end], "threshold", "ranges": {param: [lo, hi]}}]}
+`learn --json` prints {"learned": [name, ...], "skipped": [name, ...], "changes": [{"kind",
+"primitives", "reason", "demo", "numbers"}, ...], "primitives": n}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.exceptions import LearningError
+from learning.library import ArmTrack, Demonstration, Library
+from learning.library_store import load, locked_update
+from workcell.recording import ARMS, RecordingError, load_recording
+
+EXIT_ERROR = 2
+
+
+def add_learn_commands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register `workcell learn` and `workcell library`."""
+    learn = subparsers.add_parser("learn", help="update a primitive library with recordings")
+    learn.add_argument("inputs", type=Path, nargs="+", help=".mcap recordings or directories")
+    learn.add_argument("--library", type=Path, required=True, help="library file (JSON)")
+    learn.add_argument("--json", action="store_true", help="print one JSON object")
+    learn.set_defaults(func=run_learn)
+    show = subparsers.add_parser("library", help="show a primitive library")
+    show.add_argument("library", type=Path, help="library file (JSON)")
+    show.add_argument("--json", action="store_true", help="print one JSON object")
+    show.set_defaults(func=run_library)
+
+
+def _recordings(inputs: list[Path]) -> list[Path]:
+    out: list[Path] = []
+    for p in inputs:
+        if p.is_dir():
+            found = sorted(p.glob("*.mcap"))
+            if not found:
+                raise LearningError(f"{p}: directory holds no .mcap recordings")
+            out += found
+        elif p.exists():
+            out.append(p)
+        else:
+            raise LearningError(f"{p}: no such file or directory")
+    return out
+
+
+def demonstration(path: Path) -> Demonstration:
+    """A recording as an unlabelled demonstration of the skill its task name says."""
+    rec = load_recording(path).without_labels()
+    s = rec.samples
+    if s is None or len(s) < 8:
+        raise LearningError(f"{path}: no samples channel with >= 8 rows")
+    if not rec.metadata.task:
+        raise LearningError(f"{path}: recording has no task name, so no skill to learn")
+    arms = {
+        a: ArmTrack(
+            *(np.asarray(s.field(f"{a}/{f}")) for f in ("tip_pos", "tip_quat", "force", "grip"))
+        )
+        for a in ARMS
+    }
+    return Demonstration(path.name, rec.metadata.task, np.asarray(s.t), arms)
+
+
+def run_learn(args: argparse.Namespace) -> int:
+    """Handler of `workcell learn`; returns the exit code."""
+    try:
+        demos = [demonstration(p) for p in _recordings(args.inputs)]
+
+        def update(lib: Library) -> dict[str, Any]:
+            learned, skipped, changes = [], [], []
+            for d in demos:
+                if d.name in lib.demos:
+                    skipped.append(d.name)
+                    continue
+                changes += lib.learn(d)
+                learned.append(d.name)
+            return {
+                "learned": learned,
+                "skipped": skipped,
+                "changes": changes,
+                "primitives": len(lib.primitives),
+            }
+
+        result = locked_update(args.library, update)
+    except (LearningError, RecordingError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    if args.json:
+        result["changes"] = [dataclasses.asdict(c) for c in result["changes"]]
+        print(json.dumps(result))
+        return 0
+    for name in result["skipped"]:
+        print(f"skipped {name}: already in the library")
+    for c in result["changes"]:
+        nums = " ".join(f"{k}={v:.3g}" for k, v in c.numbers.items())
+        ids = ",".join(str(i) for i in c.primitives)
+        print(f"{c.demo}: {c.kind} [{ids}] {c.reason} {nums}".rstrip())
+    counts: dict[str, int] = {}
+    for c in result["changes"]:
+        counts[c.kind] = counts.get(c.kind, 0) + 1
+    summary = ", ".join(f"{v} {k}" for k, v in sorted(counts.items())) or "no changes"
+    print(
+        f"learned {len(result['learned'])} demos: {summary}; "
+        f"{result['primitives']} primitives in {args.library}"
+    )
+    return 0
+
+
+def run_library(args: argparse.Namespace) -> int:
+    """Handler of `workcell library`; returns the exit code."""
+    try:
+        if not args.library.exists():
+            raise LearningError(f"{args.library}: no such library")
+        summary = load(args.library).summary()
+    except (LearningError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(
+        f"{args.library}: {len(summary['primitives'])} primitives from "
+        f"{len(summary['demos'])} demos"
+    )
+    for p in summary["primitives"]:
+        skills = ", ".join(f"{k} x{v}" for k, v in sorted(p["skills"].items()))
+        grip = "".join("C" if g else "O" for g in p["grip"])
+        dur = p["ranges"]["duration_s"]
+        print(
+            f"  #{p['id']:<4} {p['instances']:>3} instances  value {p['value']:.2f} "
+            f"({p['updates']} updates)  grip {grip}  duration {dur[0]:.2f}-{dur[1]:.2f} s  "
+            f"threshold {p['threshold']:.3f}  [{skills}]"
+        )
+    return 0
