@@ -1,0 +1,205 @@
+"""Primitive discovery on scripted demos: phase matching, adjusted Rand index and coverage.
+
+Learns one in-memory primitive library (`learning/library.py`) from the first `--train`
+demonstrations of every task (seeds 0..train-1, interleaved by seed: seed 0 of every task, then
+seed 1, ...), each stripped of its labels (`ui.learn_command.demonstration`). Each of the next
+`--test` demonstrations per task (held out, also stripped) is then decomposed with the library
+without changing it: its segments (`Library.segments`) are matched with the rule of
+`Library.learn` (nearest primitive, distance at most its adaptive threshold) but nothing is
+added, so a held-out segment is "known" only if it matches a primitive learned from training.
+The scripted phase labels of the unstripped recording are read for evaluation only:
+
+- phase matched: some learned primitive's matched segments (union over both arms) overlap the
+  scripted phase for more than half of the phase's duration;
+- adjusted Rand index, per sample, between the learned labels (per arm the matched primitive
+  id, -1 for an unmatched segment, 0 outside any segment; a sample's label is the (left, right)
+  pair) and the scripted phase ids (all pauses between phases merged into one id); beside it the
+  ARI of a baseline measured in the same run, as many equal-length pieces as scripted phases;
+- coverage: fraction of the demo's duration (first to last sample, pauses included) covered by
+  segments matched to known primitives; also as a fraction of the segmented (moving) time.
+
+The issue's bars (10 training demos per task): every phase matched, ARI >= 0.7, coverage >= 0.9.
+Defaults are a quick run (`--train 4 --test 1`); knot demos take about 30 s of wall time each
+to generate, so `--generate --train 10 --test 2` on all four tasks takes about 15 minutes.
+Usage: python bench/discovery.py [--demos DIR] [--train 4] [--test 1]
+       [--tasks handover,handover_back,knot1,knot2] [--generate]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.library import Demonstration, Library
+from ui.learn_command import demonstration
+from workcell.demo import run_demos
+from workcell.recording import load_recording
+
+PAUSE_ID = -1  # scripted id of every sample between phases
+MAJORITY = 0.5  # fraction of a phase's duration a primitive must overlap
+
+
+def adjusted_rand_index(a: np.ndarray, b: np.ndarray) -> float:
+    """ARI of two labelings of the same samples (Hubert and Arabie), from the contingency table."""
+    _, ia = np.unique(a, return_inverse=True, axis=0)
+    _, ib = np.unique(b, return_inverse=True, axis=0)
+    table = np.zeros((ia.max() + 1, ib.max() + 1))
+    np.add.at(table, (ia.ravel(), ib.ravel()), 1)
+
+    def pairs(x: np.ndarray) -> float:
+        return float(np.sum(x * (x - 1) / 2))
+
+    index, rows, cols = pairs(table), pairs(table.sum(1)), pairs(table.sum(0))
+    expected = rows * cols / pairs(np.array([float(len(ia))]))
+    top = 0.5 * (rows + cols)
+    return 1.0 if top == expected else (index - expected) / (top - expected)
+
+
+def decompose(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, int]]:
+    """(arm, t0 s, t1 s, primitive id or -1) per segment, matched as `Library.learn` does."""
+    out = []
+    for seg in lib.segments(demo):
+        p, d = lib.best_match(seg)
+        known = p is not None and d <= lib.config.threshold_scale * p.threshold()
+        out.append((seg.source[1], seg.source[2], seg.source[3], p.id if known else -1))
+    return out
+
+
+def union_length(intervals: list[tuple[float, float]]) -> float:
+    """Total length of a union of intervals, s."""
+    total, end = 0.0, -np.inf
+    for a, b in sorted(intervals):
+        if b > end:
+            total += b - max(a, end)
+            end = b
+    return total
+
+
+def clip(intervals: list[tuple[float, float]], lo: float, hi: float) -> list[tuple[float, float]]:
+    return [(max(a, lo), min(b, hi)) for a, b in intervals if min(b, hi) > max(a, lo)]
+
+
+def evaluate(lib: Library, path: Path) -> dict[str, Any]:
+    """Figures of one held-out recording."""
+    phases = load_recording(path).metadata.labels["phases"]  # evaluation only
+    demo = demonstration(path)  # labels stripped
+    t = np.asarray(demo.t)
+    segs = decompose(lib, demo)
+    by_pid: dict[int, list[tuple[float, float]]] = defaultdict(list)
+    for _, a, b, pid in segs:
+        if pid > 0:
+            by_pid[pid].append((a, b))
+    matched_phases = []
+    for ph in phases:
+        s0, s1 = ph["start_s"], ph["end_s"]
+        best = max((union_length(clip(v, s0, s1)) for v in by_pid.values()), default=0.0)
+        matched_phases.append((ph["name"], best > MAJORITY * (s1 - s0)))
+    arms = list(demo.arms)
+    learned = np.zeros((t.size, len(arms)), dtype=int)
+    for arm, a, b, pid in segs:
+        learned[(t >= a) & (t <= b), arms.index(arm)] = pid
+    scripted = np.full(t.size, PAUSE_ID)
+    for k, ph in enumerate(phases):
+        scripted[(t >= ph["start_s"]) & (t <= ph["end_s"])] = k
+    baseline = np.minimum((t - t[0]) / (t[-1] - t[0]) * len(phases), len(phases) - 1).astype(int)
+    duration = float(t[-1] - t[0])
+    known = union_length([(a, b) for _, a, b, pid in segs if pid > 0])
+    moving = union_length([(a, b) for _, a, b, _ in segs])
+    return {
+        "phases": matched_phases,
+        "ari": adjusted_rand_index(learned, scripted),
+        "ari_baseline": adjusted_rand_index(baseline, scripted),
+        "coverage": known / duration,
+        "coverage_of_segmented": known / moving if moving > 0 else 0.0,
+        "segments": len(segs),
+        "known_segments": sum(pid > 0 for *_, pid in segs),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--demos", type=Path, default=Path("/tmp/discovery_demos"))
+    parser.add_argument("--train", type=int, default=4, help="training demos per task")
+    parser.add_argument("--test", type=int, default=1, help="held-out demos per task")
+    parser.add_argument("--tasks", default="handover,handover_back,knot1,knot2")
+    parser.add_argument("--generate", action="store_true", help="run the scripted demos first")
+    args = parser.parse_args()
+    tasks = args.tasks.split(",")
+    seeds = list(range(args.train + args.test))
+    if args.generate:
+        for task in tasks:
+            t0 = time.perf_counter()
+            results = run_demos(task, seeds, args.demos, workers=2)
+            ok = sum(r.success for r in results)
+            print(
+                f"generated {task}: {len(results)} demos ({ok} succeeded) "
+                f"in {time.perf_counter() - t0:.0f} s"
+            )
+    files = {task: sorted(args.demos.glob(f"{task}_seed*.mcap"))[: len(seeds)] for task in tasks}
+    for task, fs in files.items():
+        if len(fs) < len(seeds):
+            raise SystemExit(f"error: {args.demos} holds {len(fs)} {task} demos, need {len(seeds)}")
+    lib = Library()
+    t0 = time.perf_counter()
+    for k in range(args.train):
+        for task in tasks:
+            lib.learn(demonstration(files[task][k]))
+    learn_s = time.perf_counter() - t0
+    print(
+        f"learned {args.train * len(tasks)} demos in {learn_s:.1f} s: "
+        f"{len(lib.primitives)} primitives"
+    )
+    figures: dict[str, Any] = {"train_per_task": args.train, "test_per_task": args.test}
+    every: list[dict[str, Any]] = []
+    for task in tasks:
+        rows = [evaluate(lib, f) for f in files[task][args.train :]]
+        for f, r in zip(files[task][args.train :], rows, strict=True):
+            missed = [name for name, ok in r["phases"] if not ok]
+            print(
+                f"{f.name:28s} phases {len(r['phases']) - len(missed)}/{len(r['phases'])} matched  "
+                f"ARI {r['ari']:.3f} (baseline {r['ari_baseline']:.3f})  "
+                f"coverage {r['coverage']:.3f} "
+                f"({r['coverage_of_segmented']:.3f} of segmented)  known segments "
+                f"{r['known_segments']}/{r['segments']}  missed: {', '.join(missed) or '-'}"
+            )
+        every += rows
+        summary = _summary(rows)
+        print(
+            f"task {task:14s} phases matched {summary['phase_matched_fraction']:.3f}  "
+            f"ARI {summary['ari_mean']:.3f} (baseline {summary['ari_baseline_mean']:.3f})  "
+            f"coverage {summary['coverage_mean']:.3f}"
+        )
+        figures.update({f"{task}_{k}": v for k, v in summary.items()})
+    overall = _summary(every)
+    print(
+        f"overall             phases matched {overall['phase_matched_fraction']:.3f}  "
+        f"ARI {overall['ari_mean']:.3f} (baseline {overall['ari_baseline_mean']:.3f})  "
+        f"coverage {overall['coverage_mean']:.3f} "
+        f"({overall['coverage_of_segmented_mean']:.3f} of segmented)"
+    )
+    figures.update(overall)
+    figures.update(primitives=len(lib.primitives), learn_s=round(learn_s, 2))
+    print(json.dumps(figures))
+
+
+def _summary(rows: list[dict[str, Any]]) -> dict[str, float]:
+    flags = [ok for r in rows for _, ok in r["phases"]]
+    return {
+        "phase_matched_fraction": round(float(np.mean(flags)), 3),
+        "ari_mean": round(float(np.mean([r["ari"] for r in rows])), 3),
+        "ari_baseline_mean": round(float(np.mean([r["ari_baseline"] for r in rows])), 3),
+        "coverage_mean": round(float(np.mean([r["coverage"] for r in rows])), 3),
+        "coverage_of_segmented_mean": round(
+            float(np.mean([r["coverage_of_segmented"] for r in rows])), 3
+        ),
+    }
+
+
+if __name__ == "__main__":
+    main()
