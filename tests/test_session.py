@@ -27,7 +27,7 @@ from workcell.workcell import Workcell
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A 3 s scripted session with tremor: reach, descend toward the thread."""
+    """A 3 s scripted session with tremor: reach, grasp and lift the thread."""
     out = tmp_path_factory.mktemp("session")
     return run_headless_session(out, seed=3, tremor_m=0.0003, duration_s=3.0).path
 
@@ -46,12 +46,13 @@ def test_recorded_tip_path_follows_the_script(recorded: Path) -> None:
     rec = load_recording(recorded)
     left = rec.samples.field("left/tip_pos")
     travelled = np.linalg.norm(np.diff(left, axis=0), axis=1).sum()
-    assert travelled > 0.05  # metres: home to above the thread's free end and down
-    t = rec.samples.t
-    assert left[np.searchsorted(t, 2.0), 2] < 0.003  # down at the thread (bead centre 0.4 mm)
-    assert left[-1, 2] > 0.008  # lifting it at the end
-    grip = rec.samples.field("left/grip")
-    assert 0.005 < grip[-1] < 0.08  # closed on the thread, not on nothing (0)
+    assert travelled > 0.05  # metres: home to the thread's free end, down and up again
+    t, grip = rec.samples.t, rec.samples.field("left/grip")
+    ends = {p["name"]: p["end_s"] for p in rec.metadata.labels["phases"]}
+    grasped = np.searchsorted(t, ends["grasp"])
+    assert left[grasped, 2] < 0.003  # down at the thread (bead centre 0.4 mm above the pad)
+    assert 0.005 < grip[grasped] < 0.08  # closed on the thread, not on nothing (0)
+    assert left[np.searchsorted(t, ends["lift"]), 2] > 0.008  # and lifted it
 
 
 def test_replay_is_bitwise_identical(recorded: Path) -> None:

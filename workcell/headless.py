@@ -1,29 +1,31 @@
 """The headless scripted session: the main job until the browser UI exists.
 
-The left instrument reaches the thread near its free end, grasps it, lifts it and draws it
-toward the centre of the pad, then releases it; the right instrument holds its home pose. Both
-go through simulated Phantom devices (with tremor), and the whole run is recorded.
+The left instrument reaches the thread near its free end, grasps it, lifts it and carries it
+toward the centre of the pad, then lets go; the right instrument holds its home pose. It is the
+`grasp_lift` phase list played by the scripted operator of `workcell.tasks` through simulated
+Phantom devices (with tremor), and the whole run is recorded with its phase labels.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 
-import mujoco
-import numpy as np
-
 from workcell.model import ARMS
 from workcell.phantom import PhantomDevice, ScriptedSource, Tremor
-from workcell.scripted import JAWS_DOWN_WXYZ, ScriptedOperator, TipPath, Waypoint
 from workcell.session import TeleopSession
 from workcell.session_recording import open_session_recording
+from workcell.tasks import primitives as p
+from workcell.tasks.operator import Phase, ScriptedOperator
+from workcell.tasks.variation import Variation
 from workcell.teleop import TeleopSettings
 from workcell.workcell import Workcell
 
 GRASP_BEAD = 70  # bead near the free end (bead 80 is the end)
-GRASP_HEIGHT = 0.0012  # m, tip site above the bead centre when the jaws close
+CARRY_TO = (-0.02, -0.005)  # m, where the thread is carried, nominal task frame
+SETTLE_S = 0.3  # s recorded after the last phase
 
 
 @dataclass(frozen=True)
@@ -32,38 +34,17 @@ class SessionResult:
     duration_s: float
     wall_s: float
     events: dict[str, int]
-    lifted_m: float  # how high the grasped bead ended up above its start, metres
+    lifted_m: float  # how high the grasped bead rose above its start, metres
 
 
-def grasp_and_lift_paths(workcell: Workcell, *, rng: np.random.Generator) -> dict[str, TipPath]:
-    """Tip paths for both arms; small random offsets make every seed a little different."""
-    bead = mujoco.mj_name2id(
-        workcell.model, mujoco.mjtObj.mjOBJ_BODY, f"thread/bead{GRASP_BEAD}_link"
-    )
-    target = workcell.data.xpos[bead].copy()
-    home_pos, home_quat = workcell.tip_pose("left")
-    down = tuple(JAWS_DOWN_WXYZ)
-    jitter = rng.uniform(-0.002, 0.002, size=3) * [1, 1, 0]
-    above = target + [0, 0, 0.012] + jitter
-    grasp = target + [0, 0, GRASP_HEIGHT]
-    lifted = target + [0.004, 0, 0.015]
-    drawn = np.array([-0.02, -0.005, 0.02]) + jitter
-    left = TipPath(
-        [
-            Waypoint(0.0, tuple(home_pos), tuple(home_quat)),
-            Waypoint(1.2, tuple(above), down),
-            Waypoint(1.8, tuple(grasp), down),
-            Waypoint(2.1, tuple(grasp), down, grip_closed=True),  # the jaws close from here
-            Waypoint(2.5, tuple(grasp), down, grip_closed=True),  # ... until about here
-            Waypoint(3.2, tuple(lifted), down, grip_closed=True),
-            Waypoint(4.6, tuple(drawn), down, grip_closed=True),
-            Waypoint(5.1, tuple(drawn), down),  # release
-            Waypoint(5.8, tuple(drawn + [0, 0, 0.015]), down),
-        ]
-    )
-    right_pos, right_quat = workcell.tip_pose("right")
-    right = TipPath([Waypoint(0.0, tuple(right_pos), tuple(right_quat))])
-    return {"left": left, "right": right}
+def grasp_lift_phases() -> list[tuple[str, Phase]]:
+    """The session's primitives, in order."""
+    return [
+        ("grasp", p.grasp("left", GRASP_BEAD)),
+        ("lift", p.lift("left", height=0.012)),
+        ("carry", p.carry("left", CARRY_TO, 0.02)),
+        ("release", p.release("left")),
+    ]
 
 
 def run_headless_session(
@@ -74,41 +55,55 @@ def run_headless_session(
     operator: str = "scripted",
     duration_s: float | None = None,
 ) -> SessionResult:
-    """Run and record the scripted grasp-and-lift session; returns where it was written."""
+    """Run and record the scripted grasp-and-lift session; returns where it was written.
+
+    `seed` varies the via points, pauses and tremor; `duration_s` records exactly that many
+    seconds (the operator holds still once done), else until the script ends.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
     path = out / f"grasp_lift_seed{seed}_{stamp}.mcap"
+    wall0 = time.perf_counter()
     workcell = Workcell()
-    rng = np.random.default_rng(seed)
+    variation = replace(Variation.none(seed), tremor_m=tremor_m)
     settings = TeleopSettings()
-    paths = grasp_and_lift_paths(workcell, rng=rng)
+    script = ScriptedOperator(workcell, grasp_lift_phases(), variation, settings)
     devices = {
         arm: PhantomDevice(
-            ScriptedSource(ScriptedOperator(paths[arm], settings)),
+            ScriptedSource(script.source(arm)),
             tremor=Tremor(tremor_m, seed=seed * 2 + k) if tremor_m > 0 else None,
         )
         for k, arm in enumerate(ARMS)
     }
     session = TeleopSession(workcell, devices, settings=settings)
-    duration = duration_s if duration_s is not None else paths["left"].end_time + 0.4
-    bead = mujoco.mj_name2id(
-        workcell.model, mujoco.mjtObj.mjOBJ_BODY, f"thread/bead{GRASP_BEAD}_link"
-    )
-    start_z = float(workcell.data.xpos[bead][2])
-    peak_z = start_z
-    wall0 = datetime.now(UTC)
+    bead = script.ctx.layout.bead_bodies[GRASP_BEAD - 1]
+    start_z = peak_z = float(workcell.data.xpos[bead][2])
     with open_session_recording(
         path,
         session,
         task="grasp_lift",
         operator=operator,
         seed=seed,
-        settings={"tremor_m": tremor_m, "script": "workcell.headless.grasp_and_lift_paths"},
+        settings={"tremor_m": tremor_m, "script": "workcell.headless.grasp_lift_phases"},
     ) as writer:
-        for _ in range(int(round(duration * 1000))):
+        settle = 0
+        ticks = None if duration_s is None else round(duration_s * 1000)
+        while (settle < SETTLE_S * 1000) if ticks is None else (session.tick_index < ticks):
             session.tick()
+            settle += script.done
             peak_z = max(peak_z, float(workcell.data.xpos[bead][2]))
-        writer.update_metadata(labels={"events": session.events_summary()})
-    wall = (datetime.now(UTC) - wall0).total_seconds()
-    return SessionResult(path, duration, wall, session.events_summary(), peak_z - start_z)
+        writer.update_metadata(
+            labels={
+                "skill": "grasp_lift",
+                "phases": [label.to_dict() for label in script.labels],
+                "events": session.events_summary(),
+            }
+        )
+    return SessionResult(
+        path,
+        workcell.time,
+        time.perf_counter() - wall0,
+        session.events_summary(),
+        peak_z - start_z,
+    )
