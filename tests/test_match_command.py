@@ -8,31 +8,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
+from synthetic_curves import chain, smooth_curve
 
 from workcell.cli import main
 
 RATE_HZ = 100.0  # CSV sample rate: the one-tremor-period smoothing spans 10 samples (2 mm)
 SAMPLES = Path(__file__).resolve().parents[1] / "recordings" / "samples"
-STEP = 2e-4  # m between the synthetic curves' points
-
-
-def smooth_curve(rng: np.random.Generator, n: int, *, sigma: float) -> np.ndarray:
-    """(n, 3) points STEP apart whose tangent wanders smoothly (as in test_alignment)."""
-    noise = gaussian_filter1d(rng.normal(0.0, 1.0, (n, 3)), sigma, axis=0)
-    noise /= noise.std()
-    drift = rng.normal(0.0, 1.0, 3)
-    tangent = drift / np.linalg.norm(drift) + 3.0 * noise
-    tangent /= np.linalg.norm(tangent, axis=1)[:, None]
-    return np.cumsum(tangent * STEP, axis=0)
-
-
-def chain(parts: list[np.ndarray]) -> np.ndarray:
-    out = [parts[0]]
-    for part in parts[1:]:
-        out.append(part - part[0] + out[-1][-1])
-    return np.concatenate(out)
 
 
 @pytest.fixture(scope="module")

@@ -16,11 +16,10 @@ import pytest
 
 from workcell.exceptions import ReplayError
 from workcell.headless import run_headless_session
-from workcell.model import ARMS
-from workcell.phantom import InteractiveSource, PhantomDevice, ScriptedSource, Tremor
+from workcell.phantom import IDLE_SAMPLE, InteractiveSource, PhantomDevice, ScriptedSource
 from workcell.recording import load_recording
 from workcell.replay import replay_recording
-from workcell.session import TeleopSession, idle_sample
+from workcell.session import TeleopSession
 from workcell.session_recording import open_session_recording
 from workcell.workcell import Workcell
 
@@ -83,7 +82,7 @@ def test_nan_from_a_device_mid_recording_is_refused_and_the_recording_survives(
     left = InteractiveSource()
     devices = {
         "left": PhantomDevice(left),
-        "right": PhantomDevice(ScriptedSource(lambda t: idle_sample())),
+        "right": PhantomDevice(ScriptedSource(lambda t: IDLE_SAMPLE)),
     }
     session = TeleopSession(wc, devices)
     path = tmp_path / "nan.mcap"
@@ -166,5 +165,3 @@ def test_tremor_shows_in_the_recorded_input(recorded: Path) -> None:
     rec = load_recording(recorded)
     right = rec.inputs.field("right/phantom_pos")  # the right stylus is held still, plus tremor
     assert 0.0002 < np.std(right[:, 0]) < 0.0004
-    assert ARMS == ("left", "right")
-    assert isinstance(Tremor(0.0), Tremor)

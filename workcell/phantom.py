@@ -38,9 +38,6 @@ class PhantomSample:
     button: bool = False
     clutch: bool = False
 
-    def is_finite(self) -> bool:
-        return bool(np.all(np.isfinite(self.position)) and np.all(np.isfinite(self.quat)))
-
     def as_row(self) -> np.ndarray:
         """(9,) position, quat, button, clutch: the per-arm layout of the `input` channel."""
         return np.concatenate([self.position, self.quat, [float(self.button), float(self.clutch)]])
@@ -79,10 +76,6 @@ class ReplaySource:
             raise InputError(
                 f"replay input has shape {self._rows.shape}, expected ({len(self._t)}, 9)"
             )
-
-    @property
-    def end_time(self) -> float:
-        return float(self._t[-1]) if len(self._t) else 0.0
 
     def read(self, t: float) -> PhantomSample:
         """The last recorded reading at or before `t` (held after the end)."""

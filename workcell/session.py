@@ -16,7 +16,7 @@ import numpy as np
 
 from workcell.kinematics import IkResult
 from workcell.model import ARMS
-from workcell.phantom import PhantomDevice, PhantomSample
+from workcell.phantom import PhantomDevice
 from workcell.teleop import TELEOP_STATE_WIDTH, ArmTeleop, TeleopSettings
 from workcell.workcell import CONTROLLER_WIDTH_PER_ARM, Workcell, quat_to_mat
 
@@ -148,8 +148,3 @@ class TeleopSession:
             for event in device.events:
                 counts[f"{arm}/{event.kind}"] += 1
         return dict(sorted(counts.items()))
-
-
-def idle_sample() -> PhantomSample:
-    """A stylus resting at the device origin, buttons released."""
-    return PhantomSample(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))

@@ -11,117 +11,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
 from workcell.exceptions import InputError
+from workcell.tasks import primitives as p
+from workcell.tasks.direct import run_direct
 from workcell.thread_monitor import ThreadMonitor
-from workcell.workcell import Workcell, mat_to_quat, quat_to_mat
+from workcell.workcell import Workcell, quat_to_mat
 
-TIP_DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # wxyz: jaws pointing down, opening along world y
-GRASP_HEIGHT = 0.0012  # m, tip site above a bead centre when closing on it
-CLOSE_TIME = 0.4  # s for the jaw ramp to close on the thread (JAW_SPEED in workcell.py)
 FORCE_GAIN = 0.02  # m/(N s), integral gain holding a pull force (about 230 N/m at the tip)
-
-
-def yaw_quat(yaw: float, *, tilt: npt.ArrayLike | None = None) -> np.ndarray:
-    """World-from-tip quaternion wxyz: jaws pointing down (tilted by `tilt`), rotated by `yaw`.
-
-    Args:
-        yaw: rad about world z of the tip x axis, measured from world x (the thread's exit
-            direction from a grasp, perpendicular to the jaw opening).
-        tilt: optional (3,) direction of the tip z axis (jaw axis), world frame; default down.
-    """
-    z = np.array([0.0, 0.0, -1.0]) if tilt is None else np.asarray(tilt, dtype=float)
-    z = z / np.linalg.norm(z)
-    x = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    x = x - (x @ z) * z
-    x /= np.linalg.norm(x)
-    return mat_to_quat(np.column_stack([x, np.cross(z, x), z]))
-
-
-def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    q1 = q1 if q0 @ q1 >= 0 else -q1
-    out = np.empty(4)
-    dot = float(np.clip(q0 @ q1, -1.0, 1.0))
-    theta = np.arccos(dot)
-    if theta < 1e-6:
-        out[:] = q1
-    else:
-        out[:] = (np.sin((1 - s) * theta) * q0 + np.sin(s * theta) * q1) / np.sin(theta)
-    return out / np.linalg.norm(out)
-
-
-def move_tip(
-    monitor: ThreadMonitor,
-    arm: str,
-    pos: npt.ArrayLike,
-    quat: npt.ArrayLike,
-    duration: float,
-    *,
-    grip_closed: bool,
-) -> None:
-    """Move `arm`'s tip target from its current pose to `pos` (m), `quat` (wxyz) in `duration` s.
-
-    The path is a straight line with a smooth (C1) time law and a slerp of the orientation; the
-    other arm keeps its target.
-    """
-    w = monitor.workcell
-    start_pos, start_quat = w.tip_pose(arm)
-    goal_pos = np.asarray(pos, dtype=float)
-    goal_quat = np.asarray(quat, dtype=float)
-    goal_quat = goal_quat / np.linalg.norm(goal_quat)
-    n = max(1, round(duration * 1000))
-    for k in range(n):
-        s = (k + 1) / n
-        s = s * s * (3 - 2 * s)
-        w.set_target(
-            arm,
-            start_pos + s * (goal_pos - start_pos),
-            _slerp(start_quat, goal_quat, s),
-            grip_closed=grip_closed,
-        )
-        monitor.step()
-
-
-def hold(monitor: ThreadMonitor, duration: float) -> None:
-    """Step `duration` s with both arms keeping their targets."""
-    monitor.step(max(1, round(duration * 1000)))
 
 
 def bead_in_tip_frame(workcell: Workcell, arm: str, bead_body: int) -> np.ndarray:
     """(3,) position of a bead in `arm`'s tip frame, metres."""
     pos, quat = workcell.tip_pose(arm)
     return quat_to_mat(quat).T @ (workcell.data.xpos[bead_body] - pos)
-
-
-def sweep_tip(
-    monitor: ThreadMonitor,
-    arm: str,
-    pos: npt.ArrayLike,
-    yaws: tuple[float, float],
-    duration: float,
-    *,
-    grip_closed: bool,
-) -> None:
-    """Like `move_tip` with the jaws pointing down, turning the yaw from yaws[0] to yaws[1] (rad).
-
-    Unlike a slerp this can turn by more than half a turn, which winds the roll joint up (the
-    inverse kinematics keeps roll continuous).
-    """
-    w = monitor.workcell
-    start = w.tip_pose(arm)[0]
-    pos = np.asarray(pos, dtype=float)
-    n = max(1, round(duration * 1000))
-    for k in range(n):
-        s = (k + 1) / n
-        s = s * s * (3 - 2 * s)
-        w.set_target(
-            arm,
-            start + s * (pos - start),
-            yaw_quat(yaws[0] + s * (yaws[1] - yaws[0])),
-            grip_closed=grip_closed,
-        )
-        monitor.step()
 
 
 @dataclass(frozen=True)
@@ -138,30 +41,9 @@ class Grasp:
     yaw: float
 
 
-def thread_yaw(monitor: ThreadMonitor, bead_index: int) -> float:
-    """Heading (rad about world z) from bead `bead_index` toward the anchor side of the thread."""
-    nodes = monitor.layout.nodes(monitor.workcell)
-    i = bead_index
-    d = nodes[i - 1] - nodes[min(i + 1, len(nodes) - 1)]
-    return float(np.arctan2(d[1], d[0]))
-
-
-def grasp_thread(
-    monitor: ThreadMonitor,
-    arm: str,
-    bead_index: int,
-    *,
-    approach_yaw: float | None = None,
-    lift: float = 0.006,
-    slack: float = 0.004,
-    approach_time: float = 0.6,
-) -> Grasp:
-    """Pick bead `bead_index` off the pad with `arm`, jaws pointing down across the thread.
-
-    The tip comes down over the bead (yaw turning from `approach_yaw`, default its final yaw, so
-    the caller can wind the roll joint up for a later circle), closes its jaws GRASP_HEIGHT above
-    the bead centre and lifts by `lift` m while moving `slack` m toward the anchor, so the lift
-    does not tug on the stitch.
+def grasp_thread(monitor: ThreadMonitor, arm: str, bead_index: int) -> Grasp:
+    """Pick bead `bead_index` off the pad with `arm` and lift it (the task primitives `grasp`
+    and `lift`: jaws down across the thread, lifted 6 mm and 4 mm toward the stitch).
 
     Raises:
         InputError: bead_index outside 1..N.
@@ -169,33 +51,10 @@ def grasp_thread(
     layout = monitor.layout
     if not 1 <= bead_index <= layout.segments:
         raise InputError(f"bead_index {bead_index} outside 1..{layout.segments}")
-    w = monitor.workcell
+    operator = run_direct(monitor, [("grasp", p.grasp(arm, bead_index)), ("lift", p.lift(arm))])
     bead = layout.bead_bodies[bead_index - 1]
-    yaw = thread_yaw(monitor, bead_index)
-    p0 = w.data.xpos[bead].copy()
-    above = p0 + [0.0, 0.0, 0.010]
-    sweep_tip(
-        monitor,
-        arm,
-        above,
-        (yaw if approach_yaw is None else approach_yaw, yaw),
-        approach_time,
-        grip_closed=False,
-    )
-    move_tip(monitor, arm, p0 + [0.0, 0.0, GRASP_HEIGHT], yaw_quat(yaw), 0.3, grip_closed=False)
-    move_tip(
-        monitor, arm, p0 + [0.0, 0.0, GRASP_HEIGHT], yaw_quat(yaw), CLOSE_TIME, grip_closed=True
-    )
-    toward_anchor = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    move_tip(
-        monitor,
-        arm,
-        p0 + [0.0, 0.0, GRASP_HEIGHT + lift] + slack * toward_anchor,
-        yaw_quat(yaw),
-        0.5,
-        grip_closed=True,
-    )
-    return Grasp(arm, bead_index, bead_in_tip_frame(w, arm, bead), yaw)
+    yaw = operator.ctx.notes[f"grasp_yaw_{arm}"]
+    return Grasp(arm, bead_index, bead_in_tip_frame(monitor.workcell, arm, bead), yaw)
 
 
 @dataclass(frozen=True)
@@ -309,9 +168,6 @@ def wind_around(
     `centre` (x, y m), with the task primitives of `workcell.tasks` (no variation): place the
     jaws, grasp bead `bead_index`, lift, press the jaws, wind at `radius` m, `period` s a turn.
     """
-    from workcell.tasks import primitives as p
-    from workcell.tasks.direct import run_direct
-
     w = monitor.workcell
     monitor.wound_arm = other_arm
     t0 = w.time

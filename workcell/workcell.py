@@ -228,9 +228,6 @@ class Workcell:
         angle = float(self.data.qpos[ix.jaw_qpos])
         return float(np.clip(angle / ix.jaw_range[1], 0.0, 1.0))
 
-    def grip_closed_command(self, arm: str) -> bool:
-        return self._controllers[arm].grip_closed
-
     def tissue_distance(self, arm: str) -> float:
         """Distance from the lower jaw to the tissue pad, metres (0 in contact)."""
         return max(0.0, float(self.data.sensordata[self.arms[arm].distance_sensor_adr]))

@@ -46,6 +46,14 @@ def _ticks(ctx: TaskContext, nominal_s: float) -> int:
     return max(1, round(ctx.duration(nominal_s) / TICK_S))
 
 
+def _progress(ctx: TaskContext, nominal_s: float) -> Iterator[float]:
+    """Per tick of a move, its progress 0..1 on a smooth time law (zero end velocities)."""
+    n = _ticks(ctx, nominal_s)
+    for k in range(n):
+        s = (k + 1) / n
+        yield s * s * (3 - 2 * s)
+
+
 def move(
     ctx: TaskContext,
     arm: str,
@@ -62,10 +70,7 @@ def move(
     q1 = q0 if rotation is None else mat_to_quat(rotation)
     if grip_closed is not None:
         target.grip_closed = grip_closed
-    n = _ticks(ctx, nominal_s)
-    for k in range(n):
-        s = (k + 1) / n
-        s = s * s * (3 - 2 * s)
+    for s in _progress(ctx, nominal_s):
         target.position = p0 + s * (p1 - p0)
         target.rotation = quat_to_mat(_slerp(q0, q1, s))
         yield
@@ -91,10 +96,7 @@ def turn_down(
     q0 = mat_to_quat(target.rotation)
     if grip_closed is not None:
         target.grip_closed = grip_closed
-    n = _ticks(ctx, nominal_s)
-    for k in range(n):
-        s = (k + 1) / n
-        s = s * s * (3 - 2 * s)
+    for s in _progress(ctx, nominal_s):
         target.position = p0 + s * (p1 - p0)
         turning = mat_to_quat(jaws_down(yaws[0] + s * (yaws[1] - yaws[0])))
         blend = min(1.0, 2.0 * s)  # reach the turning target half-way, then follow it
