@@ -15,8 +15,10 @@ The scripted phase labels of the unstripped recording are read for evaluation on
   id, -1 for an unmatched segment, 0 outside any segment; a sample's label is the (left, right)
   pair) and the scripted phase ids (all pauses between phases merged into one id); beside it the
   ARI of a baseline measured in the same run, as many equal-length pieces as scripted phases;
-- coverage: fraction of the demo's duration (first to last sample, pauses included) covered by
-  segments matched to known primitives; also as a fraction of the segmented (moving) time.
+- coverage: fraction of the demo's duration (first to last sample, pauses included) where every
+  arm's segment is a known primitive (a motion matched, or a hold: an arm holding still, known
+  by its gripper state); beside it the known fraction of the time some arm moves ("of
+  moving"). Phases are matched by motions only, never by holds.
 
 The issue's bars (10 training demos per task): every phase matched, ARI >= 0.7, coverage >= 0.9.
 Defaults are a quick run (`--train 4 --test 1`); knot demos take about 30 s of wall time each
@@ -61,13 +63,14 @@ def adjusted_rand_index(a: np.ndarray, b: np.ndarray) -> float:
     return 1.0 if top == expected else (index - expected) / (top - expected)
 
 
-def decompose(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, int]]:
-    """(arm, t0 s, t1 s, primitive id or -1) per segment, matched as `Library.learn` does."""
+def decompose(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, int, bool]]:
+    """(arm, t0 s, t1 s, primitive id or -1, hold) per segment, matched as `Library.learn`
+    does."""
     out = []
     for seg in lib.segments(demo):
         p, d = lib.best_match(seg)
         known = p is not None and d <= lib.config.threshold_scale * p.threshold()
-        out.append((seg.source[1], seg.source[2], seg.source[3], p.id if known else -1))
+        out.append((seg.source[1], seg.source[2], seg.source[3], p.id if known else -1, seg.still))
     return out
 
 
@@ -92,8 +95,8 @@ def evaluate(lib: Library, path: Path) -> dict[str, Any]:
     t = np.asarray(demo.t)
     segs = decompose(lib, demo)
     by_pid: dict[int, list[tuple[float, float]]] = defaultdict(list)
-    for _, a, b, pid in segs:
-        if pid > 0:
+    for _, a, b, pid, hold in segs:
+        if pid > 0 and not hold:  # a phase is matched by a motion, not by holding still
             by_pid[pid].append((a, b))
     matched_phases = []
     for ph in phases:
@@ -102,23 +105,32 @@ def evaluate(lib: Library, path: Path) -> dict[str, Any]:
         matched_phases.append((ph["name"], best > MAJORITY * (s1 - s0)))
     arms = list(demo.arms)
     learned = np.zeros((t.size, len(arms)), dtype=int)
-    for arm, a, b, pid in segs:
+    for arm, a, b, pid, _ in segs:
         learned[(t >= a) & (t <= b), arms.index(arm)] = pid
     scripted = np.full(t.size, PAUSE_ID)
     for k, ph in enumerate(phases):
         scripted[(t >= ph["start_s"]) & (t <= ph["end_s"])] = k
     baseline = np.minimum((t - t[0]) / (t[-1] - t[0]) * len(phases), len(phases) - 1).astype(int)
     duration = float(t[-1] - t[0])
-    known = union_length([(a, b) for _, a, b, pid in segs if pid > 0])
-    moving = union_length([(a, b) for _, a, b, _ in segs])
+    covered = np.ones(t.size, dtype=bool)  # every arm's segment there is a known primitive
+    for arm in arms:
+        mask = np.zeros(t.size, dtype=bool)
+        for arm_, a, b, pid, _ in segs:
+            if arm_ == arm and pid > 0:
+                mask |= (t >= a) & (t <= b)
+        covered &= mask
+    known = float(np.count_nonzero(covered)) / max(t.size - 1, 1) * duration
+    motions = [(a, b) for _, a, b, _, hold in segs if not hold]
+    moving = union_length(motions)
+    known_moving = union_length([(a, b) for _, a, b, pid, hold in segs if pid > 0 and not hold])
     return {
         "phases": matched_phases,
         "ari": adjusted_rand_index(learned, scripted),
         "ari_baseline": adjusted_rand_index(baseline, scripted),
         "coverage": known / duration,
-        "coverage_of_segmented": known / moving if moving > 0 else 0.0,
+        "coverage_of_segmented": known_moving / moving if moving > 0 else 0.0,
         "segments": len(segs),
-        "known_segments": sum(pid > 0 for *_, pid in segs),
+        "known_segments": sum(pid > 0 for *_, pid, _ in segs),
     }
 
 
@@ -165,7 +177,7 @@ def main() -> None:
                 f"{f.name:28s} phases {len(r['phases']) - len(missed)}/{len(r['phases'])} matched  "
                 f"ARI {r['ari']:.3f} (baseline {r['ari_baseline']:.3f})  "
                 f"coverage {r['coverage']:.3f} "
-                f"({r['coverage_of_segmented']:.3f} of segmented)  known segments "
+                f"({r['coverage_of_segmented']:.3f} of moving)  known segments "
                 f"{r['known_segments']}/{r['segments']}  missed: {', '.join(missed) or '-'}"
             )
         every += rows
@@ -181,7 +193,7 @@ def main() -> None:
         f"overall             phases matched {overall['phase_matched_fraction']:.3f}  "
         f"ARI {overall['ari_mean']:.3f} (baseline {overall['ari_baseline_mean']:.3f})  "
         f"coverage {overall['coverage_mean']:.3f} "
-        f"({overall['coverage_of_segmented_mean']:.3f} of segmented)"
+        f"({overall['coverage_of_segmented_mean']:.3f} of moving)"
     )
     figures.update(overall)
     figures.update(primitives=len(lib.primitives), learn_s=round(learn_s, 2))

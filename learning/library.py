@@ -1,8 +1,9 @@
 """The incremental primitive library: learn one demonstration at a time.
 
 `Library.learn(demo)` segments the demonstration (`learning/segmentation.py`, boundaries shared
-by both arms, segments taken per arm so the arms' segments may overlap in time), drops the
-still ones, matches each against the primitives (`learning/primitives.py`), makes unmatched
+by both arms, segments taken per arm so the arms' segments may overlap in time; an arm that
+does not move between two boundaries gives a hold segment), matches each against the
+primitives (`learning/primitives.py`), makes unmatched
 ones new primitives, then updates the values, fuses, splits and prunes; every change is returned
 as a `Change` and appended to `Library.log`. The update rule is in docs/learning-library.md.
 """
@@ -66,6 +67,8 @@ class LibraryConfig:
     split_min: int = 3  # each side of a split needs this many instances
     split_gap: float = 3.0  # between-cluster / within-cluster mean distance to split
     threshold_scale: float = 1.0  # multiplies each primitive's adaptive threshold
+    vertical: bool = True  # canonical frames keep world z (gravity and the pad fix it)
+    holds: bool = True  # still stretches become hold segments (matched by gripper state)
 
 
 @dataclass
@@ -90,7 +93,9 @@ class Library:
             grips=[a.grip for _, a in arms],
             forces=[a.force for _, a in arms],
         )
-        cuts = np.unique(np.concatenate([[t[0]], seg.boundaries, [t[-1]]]))
+        cuts = _without_short_pieces(
+            np.unique(np.concatenate([[t[0]], seg.boundaries, [t[-1]]])), MIN_SEGMENT_S
+        )
         idx = np.searchsorted(t, cuts)
         out = []
         for name, arm in arms:
@@ -102,7 +107,8 @@ class Library:
                 if i1 - i0 < 4 or t[i1] - t[i0] < MIN_SEGMENT_S:
                     continue
                 extent = float(np.linalg.norm(np.ptp(arm.pos[i0 : i1 + 1], axis=0)))
-                if extent < MIN_EXTENT_M:
+                still = extent < MIN_EXTENT_M
+                if still and not self.config.holds:
                     continue
                 sl = slice(int(i0), i1 + 1)
                 out.append(
@@ -113,6 +119,8 @@ class Library:
                         arm.force[sl],
                         (bool(closed[i0]), bool(closed[i1])),
                         source=(demo.name, name, float(t[i0]), float(t[i1])),
+                        vertical=self.config.vertical,
+                        still=still,
                     )
                 )
         return out
@@ -141,7 +149,7 @@ class Library:
                     Change(
                         "instance",
                         (p.id,),
-                        f"{seg.source[1]} segment within threshold",
+                        f"{seg.source[1]} {_kind(seg)} within threshold",
                         demo.name,
                         {"distance": d, "threshold": tau, **src},
                     )
@@ -155,7 +163,7 @@ class Library:
                     Change(
                         "create",
                         (new.id,),
-                        f"{seg.source[1]} segment matched no primitive",
+                        f"{seg.source[1]} {_kind(seg)} matched no primitive",
                         demo.name,
                         nearest,
                     )
@@ -291,6 +299,22 @@ class Library:
                 for p in self.primitives.values()
             ],
         }
+
+
+def _kind(seg: Segment) -> str:
+    return "hold" if seg.still else "segment"
+
+
+def _without_short_pieces(cuts: np.ndarray, min_s: float) -> np.ndarray:
+    """Cut times (first and last kept) with every piece shorter than `min_s` merged into the
+    piece before it (the first into the one after), so that the pieces tile the record."""
+    kept = [float(cuts[0])]
+    for c in cuts[1:-1]:
+        if c - kept[-1] >= min_s:
+            kept.append(float(c))
+    if len(kept) > 1 and cuts[-1] - kept[-1] < min_s:
+        kept.pop()
+    return np.asarray([*kept, float(cuts[-1])])
 
 
 def _two_medoids(dist: np.ndarray, iters: int = 20) -> np.ndarray | None:

@@ -30,7 +30,7 @@ from learning.library import Change, Library, LibraryConfig
 from learning.primitives import Primitive, Segment
 
 FORMAT = "skill-workcell-primitive-library"
-VERSION = 1
+VERSION = 2  # 2: segments carry "vertical" and "still"; config "vertical" and "holds"
 
 T = TypeVar("T")
 
@@ -47,6 +47,8 @@ def _segment_json(s: Segment, skill: str) -> dict[str, Any]:
         "duration_s": s.duration_s,
         "grip": list(s.grip),
         "source": list(s.source),
+        "vertical": s.vertical,
+        "still": s.still,
         "skill": skill,
     }
 
@@ -106,6 +108,8 @@ def from_json(obj: Any, origin: str = "library") -> Library:
                         float(s["source"][2]),
                         float(s["source"][3]),
                     ),
+                    vertical=bool(s.get("vertical", False)),
+                    still=bool(s.get("still", False)),
                 )
                 for s in p["instances"]
             ]
@@ -117,9 +121,10 @@ def from_json(obj: Any, origin: str = "library") -> Library:
             Change(c["kind"], tuple(c["primitives"]), c["reason"], c["demo"], c["numbers"])
             for c in obj["log"]
         ]
-        return Library(
-            prims, list(obj["demos"]), log, int(obj["next_id"]), LibraryConfig(**obj["config"])
-        )
+        # version 1 libraries were learned in free frames and without holds
+        config = {"vertical": False, "holds": False} if version < 2 else {}
+        config.update(obj["config"])
+        return Library(prims, list(obj["demos"]), log, int(obj["next_id"]), LibraryConfig(**config))
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise LibraryFormatError(f"{origin}: damaged library ({exc!r})") from exc
 

@@ -3,7 +3,11 @@
 A segment (one arm, between two boundaries of `learning/segmentation.py`) is described by its
 position, orientation and force curves resampled at `CURVE_SAMPLES` points of normalized time
 s in [0, 1], in a canonical frame: origin at the position centroid, axes the principal axes of
-the positions (largest spread first) with signs fixed by the path itself (docs/learning-library.md).
+the positions (largest spread first) with signs fixed by the path itself, or, for a "vertical"
+segment, the world z axis kept and the principal axis of the horizontal projection first (where
+gravity and the tissue plane fix the vertical, a lift and a slide along the pad must differ;
+docs/learning-library.md). A "still" segment is a hold: the arm does not move; holds match by
+gripper state alone.
 Orientation is the rotation vector of q(0)^-1 q(s) (tool frame, so already independent of the
 world frame); forces are rotated into the canonical frame.
 
@@ -14,6 +18,7 @@ approximation), and the ranges of its parameters over the instances.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,17 +31,24 @@ from learning.orientation import rotation_vectors
 CURVE_SAMPLES = 32  # points of normalized time per curve
 LEGENDRE_DEGREE = 7  # functional approximation of the mean curves
 POS_FLOOR_M = 0.005  # m, added to the RMS radius that normalizes position distances
-ORI_WEIGHT = 0.5  # per radian of orientation RMSD
-FORCE_WEIGHT = 0.2  # per newton of force RMSD
+ORI_WEIGHT = 0.5  # per radian of RMS geodesic angle between the orientations
+FORCE_WEIGHT = 0.3  # per unit of force RMSD / (RMS force of the reference + FORCE_FLOOR_N)
+FORCE_FLOOR_N = 0.5  # N: below this a force difference is contact noise
 DURATION_WEIGHT = 0.5  # per unit of |log duration ratio|
 MAX_DURATION_RATIO = 2.0  # beyond this a segment cannot be an instance
 GRIP_CLOSED_FRACTION = 0.5  # jaw opening below this fraction of the demo's range is closed
-# Adaptive match threshold: mean + THRESHOLD_K x std of the instances' distances to the mean,
-# clipped to [THRESHOLD_MIN, THRESHOLD_MAX]; a primitive with one instance uses THRESHOLD_INIT.
-THRESHOLD_K = 3.0
-THRESHOLD_MIN = 0.15
-THRESHOLD_MAX = 0.6
-THRESHOLD_INIT = 0.35
+# Adaptive match threshold (`Primitive.threshold`): THRESHOLD_K x the RMS distance of the
+# instances to their mean, with a prior of PRIOR_INSTANCES pseudo-instances at PRIOR_SPREAD so
+# that a primitive seen once or twice is neither blind nor greedy; THRESHOLD_INIT is what a
+# one-instance primitive gets.
+THRESHOLD_K = 2.5
+PRIOR_SPREAD = 0.25  # dimensionless, as curve_distance
+PRIOR_INSTANCES = 2
+THRESHOLD_MIN = 0.2
+THRESHOLD_MAX = 0.9
+THRESHOLD_INIT = float(
+    THRESHOLD_K * PRIOR_SPREAD * np.sqrt(PRIOR_INSTANCES / (PRIOR_INSTANCES + 1))
+)
 
 
 class PrimitiveError(LearningError):
@@ -54,6 +66,8 @@ class Segment:
         duration_s: s.
         grip: (closed at start, closed at end).
         source: where it came from: demo name, arm, start and end time (s).
+        vertical: the canonical frame keeps the world z axis (rotations about z only).
+        still: a hold (the arm does not move); compared by gripper state alone.
     """
 
     pos: np.ndarray
@@ -62,6 +76,8 @@ class Segment:
     duration_s: float
     grip: tuple[bool, bool]
     source: tuple[str, str, float, float] = ("", "", 0.0, 0.0)
+    vertical: bool = False
+    still: bool = False
 
     def params(self) -> dict[str, float]:
         """Scalar parameters whose ranges a primitive keeps."""
@@ -74,15 +90,32 @@ class Segment:
         }
 
 
-def canonical_frame(pos: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+def _signed_axis(proj: np.ndarray) -> float:
+    """Sign that makes an axis point from start to end (else to the third moment's side)."""
+    if abs(proj[-1] - proj[0]) > 1e-9 + 0.05 * np.ptp(proj):
+        return float(np.sign(proj[-1] - proj[0]))
+    return float(np.sign(np.sum(proj**3)) or 1.0)
+
+
+def _vertical_frame(q: np.ndarray) -> np.ndarray:
+    """Axes keeping world z: axis 1 the principal axis of the horizontal projection."""
+    xy = q[:, :2]
+    _, vecs = np.linalg.eigh(xy.T @ xy)
+    e = vecs[:, -1] * _signed_axis(xy @ vecs[:, -1])
+    return np.array([[e[0], e[1], 0.0], [-e[1], e[0], 0.0], [0.0, 0.0, 1.0]])
+
+
+def canonical_frame(pos: npt.ArrayLike, *, vertical: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Centroid and principal axes of a path.
 
     Signs: axis 1 points from start to end (else towards the third moment's positive side);
     axis 2 towards the side holding the positive third moment of the projections; axis 3 is
-    axis 1 x axis 2 (right-handed).
+    axis 1 x axis 2 (right-handed). With `vertical`, axis 3 is world z and axis 1 the signed
+    principal axis of the path's horizontal projection.
 
     Args:
         pos: (N, 3) positions, m.
+        vertical: keep the world z axis.
 
     Returns:
         centroid (3,) m and rotation (3, 3) whose rows are the axes (canonical from world).
@@ -90,14 +123,11 @@ def canonical_frame(pos: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     p = np.asarray(pos, dtype=np.float64)
     c = p.mean(axis=0)
     q = p - c
+    if vertical:
+        return c, _vertical_frame(q)
     _, vecs = np.linalg.eigh(q.T @ q)
     axes = vecs[:, ::-1].T.copy()
-    proj = q @ axes[0]
-    if abs(proj[-1] - proj[0]) > 1e-9 + 0.05 * np.ptp(proj):
-        s1 = np.sign(proj[-1] - proj[0])
-    else:
-        s1 = np.sign(np.sum(proj**3)) or 1.0
-    axes[0] *= s1
+    axes[0] *= _signed_axis(q @ axes[0])
     axes[1] *= np.sign(np.sum((q @ axes[1]) ** 3)) or 1.0
     axes[2] = np.cross(axes[0], axes[1])
     return c, axes
@@ -118,6 +148,8 @@ def describe_segment(
     *,
     source: tuple[str, str, float, float] = ("", "", 0.0, 0.0),
     samples: int = CURVE_SAMPLES,
+    vertical: bool = False,
+    still: bool = False,
 ) -> Segment:
     """Describe one segment.
 
@@ -129,6 +161,8 @@ def describe_segment(
         grip: jaws closed at the start and at the end.
         source: (demo name, arm, t0, t1) kept for the log.
         samples: points of normalized time.
+        vertical: keep the world z axis in the canonical frame.
+        still: the arm holds still (matched by gripper state alone).
 
     Raises:
         PrimitiveError: fewer than 4 samples, zero duration or mismatched shapes.
@@ -142,7 +176,7 @@ def describe_segment(
         raise PrimitiveError(
             f"positions and forces must be ({tt.size}, 3), got {p.shape}, {f.shape}"
         )
-    c, axes = canonical_frame(p)
+    c, axes = canonical_frame(p, vertical=vertical)
     return Segment(
         pos=_resample(tt, (p - c) @ axes.T, samples),
         ori=_resample(tt, rotation_vectors(quat), samples),
@@ -150,11 +184,19 @@ def describe_segment(
         duration_s=float(tt[-1] - tt[0]),
         grip=grip,
         source=source,
+        vertical=vertical,
+        still=still,
     )
 
 
-def _kabsch(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rotation R minimizing |a R^T - b| for centred (M, 3) curves (det +1)."""
+def _kabsch(a: np.ndarray, b: np.ndarray, *, vertical: bool = False) -> np.ndarray:
+    """Rotation R minimizing |a R^T - b| for centred (M, 3) curves (det +1); about z only
+    when `vertical`."""
+    if vertical:
+        h = a[:, :2].T @ b[:, :2]
+        angle = np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+        c, s = np.cos(angle), np.sin(angle)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     u, _, vt = np.linalg.svd(a.T @ b)
     d = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
     return vt.T @ np.diag([1.0, 1.0, d]) @ u.T
@@ -162,19 +204,43 @@ def _kabsch(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def align_to(seg: Segment, ref_pos: np.ndarray) -> Segment:
     """`seg` with its positions and forces rotated onto `ref_pos` (both canonical, centred)."""
-    r = _kabsch(seg.pos, ref_pos)
-    return Segment(seg.pos @ r.T, seg.ori, seg.force @ r.T, seg.duration_s, seg.grip, seg.source)
+    r = _kabsch(seg.pos, ref_pos, vertical=seg.vertical)
+    return dataclasses.replace(seg, pos=seg.pos @ r.T, force=seg.force @ r.T)
+
+
+def _geodesic_angles(rv_a: np.ndarray, rv_b: np.ndarray) -> np.ndarray:
+    """(M,) angles, rad in [0, pi], between the rotations of two (M, 3) rotation-vector curves."""
+
+    def quats(rv: np.ndarray) -> np.ndarray:
+        angle = np.linalg.norm(rv, axis=1)
+        axis = rv / np.maximum(angle, 1e-12)[:, None]
+        return np.column_stack([np.cos(angle / 2), np.sin(angle / 2)[:, None] * axis])
+
+    qa, qb = quats(rv_a), quats(rv_b)
+    w = np.sum(qa * qb, axis=1)  # scalar part of qa^-1 qb
+    v = qa[:, :1] * qb[:, 1:] - qb[:, :1] * qa[:, 1:] - np.cross(qa[:, 1:], qb[:, 1:])
+    return 2.0 * np.arctan2(np.linalg.norm(v, axis=1), np.abs(w))  # precise near 0
 
 
 def curve_distance(a: Segment, b: Segment) -> float:
     """Dimensionless distance of two segments after rotating `a` onto `b`.
 
-    Position RMSD / (RMS radius of b + `POS_FLOOR_M`) + `ORI_WEIGHT` x orientation RMSD (rad)
-    + `FORCE_WEIGHT` x force RMSD (N) + `DURATION_WEIGHT` x |log duration ratio|; infinite when
-    the gripper states differ or the durations differ by more than `MAX_DURATION_RATIO`.
+    Position RMSD / (RMS radius of b + `POS_FLOOR_M`) + `ORI_WEIGHT` x RMS geodesic angle
+    between the orientations (rad; rotations compared on SO(3), so a turn past pi does not jump)
+    + `FORCE_WEIGHT` x force RMSD / (RMS force of b + `FORCE_FLOOR_N`) + `DURATION_WEIGHT` x
+    |log duration ratio|; infinite when
+    the gripper states differ or the durations differ by more than `MAX_DURATION_RATIO`. Two
+    holds (`still`) with the same gripper states are 0 apart, a hold and a motion infinitely.
+
+    Raises:
+        PrimitiveError: one segment keeps the vertical and the other does not.
     """
-    if a.grip != b.grip:
+    if a.vertical != b.vertical:
+        raise PrimitiveError("cannot compare a vertical-frame segment with a free-frame one")
+    if a.grip != b.grip or a.still != b.still:
         return float("inf")
+    if a.still:
+        return 0.0
     ratio = abs(np.log(a.duration_s / b.duration_s))
     if ratio > np.log(MAX_DURATION_RATIO):
         return float("inf")
@@ -183,8 +249,8 @@ def curve_distance(a: Segment, b: Segment) -> float:
     rms = lambda x, y: float(np.sqrt(np.mean(np.sum((x - y) ** 2, axis=1))))  # noqa: E731
     return (
         rms(al.pos, b.pos) / (radius + POS_FLOOR_M)
-        + ORI_WEIGHT * rms(al.ori, b.ori)
-        + FORCE_WEIGHT * rms(al.force, b.force)
+        + ORI_WEIGHT * float(np.sqrt(np.mean(_geodesic_angles(al.ori, b.ori) ** 2)))
+        + FORCE_WEIGHT * rms(al.force, b.force) / (rms(b.force, 0.0 * b.force) + FORCE_FLOOR_N)
         + DURATION_WEIGHT * float(ratio)
     )
 
@@ -228,6 +294,8 @@ class Primitive:
             force=np.mean([s.force for s in inst], axis=0),
             duration_s=float(np.exp(np.mean([np.log(s.duration_s) for s in inst]))),
             grip=self.grip,
+            vertical=inst[0].vertical,
+            still=inst[0].still,
         )
 
     def legendre(self) -> dict[str, np.ndarray]:
@@ -249,11 +317,14 @@ class Primitive:
         return np.array([curve_distance(s, m) for s in self.instances])
 
     def threshold(self) -> float:
-        """Adaptive match threshold from the instances' spread."""
-        if len(self.instances) < 2:
-            return THRESHOLD_INIT
-        d = self.spread()
-        return float(np.clip(d.mean() + THRESHOLD_K * d.std(), THRESHOLD_MIN, THRESHOLD_MAX))
+        """Adaptive match threshold: `THRESHOLD_K` x the RMS of the instances' distances to
+        the mean, shrunk towards `PRIOR_SPREAD` as if `PRIOR_INSTANCES` more instances had
+        that distance, clipped to [`THRESHOLD_MIN`, `THRESHOLD_MAX`]."""
+        d = self.spread() if len(self.instances) > 1 else np.zeros(1)
+        rms = np.sqrt(
+            (PRIOR_INSTANCES * PRIOR_SPREAD**2 + np.sum(d**2)) / (PRIOR_INSTANCES + d.size)
+        )
+        return float(np.clip(THRESHOLD_K * rms, THRESHOLD_MIN, THRESHOLD_MAX))
 
     def add(self, seg: Segment, skill: str) -> None:
         """Take `seg` as a new instance (rotated onto the current mean)."""

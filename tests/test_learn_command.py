@@ -18,12 +18,12 @@ def test_learn_two_handovers_then_show(tmp_path: Path, capsys: pytest.CaptureFix
     assert main(["learn", str(first), "--library", str(lib), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["learned"] == [first.name] and out["skipped"] == []
-    created = out["primitives"]
-    assert created == 6 and all(c["kind"] == "create" for c in out["changes"])
+    motions = [c for c in out["changes"] if " hold " not in c["reason"]]
+    assert len(motions) == 6 and all(c["kind"] == "create" for c in motions)
     assert main(["learn", str(first), str(second), "--library", str(lib), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["skipped"] == [first.name] and out["learned"] == [second.name]
-    kinds = [c["kind"] for c in out["changes"]]
+    kinds = [c["kind"] for c in out["changes"] if " hold " not in c["reason"]]
     # the second handover reuses the first one's primitives for 4 of its 6 moving segments
     assert kinds.count("instance") >= 4 and len(kinds) == 6
     assert main(["library", str(lib), "--json"]) == 0

@@ -3,9 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
-from learning.library import ArmTrack, Demonstration, Library, LibraryConfig
+from learning.library import ArmTrack, Change, Demonstration, Library, LibraryConfig
+from learning.primitives import (
+    THRESHOLD_INIT,
+    THRESHOLD_MAX,
+    Primitive,
+    curve_distance,
+    describe_segment,
+)
 
 RATE_HZ = 200.0
 DWELL_S = 0.3  # s, still between moves: the segmentation's dwell cue separates them
@@ -25,11 +33,21 @@ def shape(name: str, u: np.ndarray) -> np.ndarray:
 
 
 def synthetic_demo(
-    name: str, skill: str, moves: list[str], seed: int, *, duration_s: float = 1.0
+    name: str,
+    skill: str,
+    moves: list[str],
+    seed: int,
+    *,
+    duration_s: float = 1.0,
+    any_rotation: bool = False,
 ) -> Demonstration:
-    """One arm performing `moves` (smoothstep timing, dwells between), in a random world pose."""
+    """One arm performing `moves` (smoothstep timing, dwells between), in a random world pose:
+    turned about the vertical (the workcell's task frames), or any way with `any_rotation`."""
     rng = np.random.default_rng(seed)
-    world = Rotation.random(random_state=seed).as_matrix()
+    if any_rotation:
+        world = Rotation.random(random_state=seed).as_matrix()
+    else:
+        world = Rotation.from_euler("z", rng.uniform(-np.pi, np.pi)).as_matrix()
     n_dwell = int(DWELL_S * RATE_HZ)
     parts, quats = [np.zeros((n_dwell, 3))], [np.zeros((n_dwell, 3))]
     for m in moves:
@@ -50,26 +68,56 @@ def synthetic_demo(
     return Demonstration(name, skill, t, {"left": arm})
 
 
-def test_planted_segment_becomes_one_primitive_with_all_its_instances() -> None:
-    lib = Library()
+def motions(lib: Library) -> list[Primitive]:
+    """The library's primitives that are motions (not holds)."""
+    return [p for p in lib.primitives.values() if not p.instances[0].still]
+
+
+def motion_changes(changes: list[Change]) -> list[Change]:
+    return [c for c in changes if " hold " not in c.reason]
+
+
+@pytest.mark.parametrize("any_rotation", [False, True])
+def test_planted_segment_becomes_one_primitive_with_all_its_instances(any_rotation: bool) -> None:
+    lib = Library(config=LibraryConfig(vertical=not any_rotation))
     for i in range(4):
-        lib.learn(synthetic_demo(f"d{i}", "reach", ["arc", "zigzag"], seed=i))
-    assert len(lib.primitives) == 2
-    assert sorted(len(p.instances) for p in lib.primitives.values()) == [4, 4]
-    assert all(p.skills == {"reach": 4} for p in lib.primitives.values())
-    kinds = [c.kind for c in lib.log]
+        lib.learn(
+            synthetic_demo(f"d{i}", "reach", ["arc", "zigzag"], seed=i, any_rotation=any_rotation)
+        )
+    moving = motions(lib)
+    assert len(moving) == 2
+    assert sorted(len(p.instances) for p in moving) == [4, 4]
+    assert all(p.skills == {"reach": 4} for p in moving)
+    kinds = [c.kind for c in motion_changes(lib.log)]
     assert kinds.count("create") == 2 and kinds.count("instance") == 6
     # both matched in all three later demos: V = 1 - 0.5 * 0.7^3
-    assert all(abs(p.value - (1 - 0.5 * 0.7**3)) < 1e-12 for p in lib.primitives.values())
+    assert all(abs(p.value - (1 - 0.5 * 0.7**3)) < 1e-12 for p in moving)
+    # the three dwells of every demo (before, between, after the moves) are one hold primitive
+    holds = [p for p in lib.primitives.values() if p.instances[0].still]
+    assert [len(p.instances) for p in holds] == [12]
+
+
+def test_vertical_frame_tells_a_lift_from_a_slide() -> None:
+    """A straight 2 cm lift and a straight 2 cm slide along the pad: the same shape for a
+    frame free to turn any way, different ones when the vertical is kept."""
+    t = np.linspace(0.0, 1.0, 200)
+    s = (t * t * (3 - 2 * t))[:, None]
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (t.size, 1))
+    force = np.zeros((t.size, 3))
+    lift, slide = s * [0.0, 0.0, 0.02], s * [0.02, 0.0, 0.0]
+    free = [describe_segment(t, p, quat, force, (True, True)) for p in (lift, slide)]
+    assert curve_distance(*free) < 1e-9
+    kept = [describe_segment(t, p, quat, force, (True, True), vertical=True) for p in (lift, slide)]
+    assert curve_distance(*kept) > THRESHOLD_INIT  # a one-instance lift does not take the slide
 
 
 def test_unrelated_segment_becomes_a_new_primitive() -> None:
     lib = Library()
     lib.learn(synthetic_demo("d0", "reach", ["arc", "zigzag"], seed=0))
-    changes = lib.learn(synthetic_demo("d1", "reach", ["arc", "helix"], seed=1))
+    changes = motion_changes(lib.learn(synthetic_demo("d1", "reach", ["arc", "helix"], seed=1)))
     assert [c.kind for c in changes] == ["instance", "create"]
-    assert changes[1].numbers["nearest"] > 0.6  # far beyond any threshold (<= 0.6)
-    assert len(lib.primitives) == 3
+    assert changes[1].numbers["nearest"] > THRESHOLD_MAX  # far beyond any threshold
+    assert len(motions(lib)) == 3
 
 
 def test_unused_primitive_is_pruned_by_value() -> None:
@@ -96,25 +144,25 @@ def test_close_primitives_fuse_when_forced() -> None:
     apart = Library(config=LibraryConfig(threshold_scale=0.01, fuse_distance=0.0))
     for d in demos:
         apart.learn(d)
-    assert len(apart.primitives) == 4
+    assert len(motions(apart)) == 4
     fused = Library(config=LibraryConfig(threshold_scale=0.01, fuse_distance=0.3))
     for d in demos:
         fused.learn(d)
-    assert len(fused.primitives) == 2
+    assert len(motions(fused)) == 2
     fuses = [c for c in fused.log if c.kind == "fuse"]
     assert len(fuses) == 2 and all(c.numbers["distance"] < 0.3 for c in fuses)
-    assert sorted(len(p.instances) for p in fused.primitives.values()) == [2, 2]
+    assert sorted(len(p.instances) for p in motions(fused)) == [2, 2]
 
 
 def test_primitive_with_two_clusters_splits() -> None:
     lib = Library(config=LibraryConfig(threshold_scale=100.0))  # everything matches
     for i in range(2):
         lib.learn(synthetic_demo(f"d{i}", "reach", ["arc", "zigzag"], seed=i))
-    assert len(lib.primitives) == 1
+    assert len(motions(lib)) == 1
     changes = lib.learn(synthetic_demo("d2", "reach", ["arc", "zigzag"], seed=2))
     splits = [c for c in changes if c.kind == "split"]
     assert len(splits) == 1 and splits[0].numbers["between"] > 3 * splits[0].numbers["within"]
-    assert sorted(len(p.instances) for p in lib.primitives.values()) == [3, 3]
+    assert sorted(len(p.instances) for p in motions(lib)) == [3, 3]
     # each side holds one shape: the arc instances are closer to each other than to the zigzags
-    ext = [sorted(s.params()["rotation_rad"] for s in p.instances) for p in lib.primitives.values()]
+    ext = [sorted(s.params()["rotation_rad"] for s in p.instances) for p in motions(lib)]
     assert all(np.ptp(e) < 0.2 for e in ext)

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from test_library import synthetic_demo
 
-from learning.library import Library
+from learning.library import Library, LibraryConfig
 from learning.library_store import (
     VERSION,
     LibraryFormatError,
+    from_json,
     load,
     locked_update,
     save,
@@ -86,5 +87,23 @@ def test_two_processes_writing_at_once_lose_nothing(tmp_path: Path) -> None:
         assert p.returncode == 0, err.decode()
     lib = load(path)
     assert sorted(lib.demos) == sorted(f"{t}{i}" for t in "ab" for i in range(4))
-    assert [len(p.instances) for p in lib.primitives.values()] == [8]
+    # one arc primitive with all 8 arcs, one hold primitive with the 2 dwells of each demo
+    assert sorted(len(p.instances) for p in lib.primitives.values()) == [8, 16]
     assert locked_update(path, lambda lib: len(lib.demos)) == 8
+
+
+def test_version_1_library_loads_as_free_frame_without_holds(tmp_path: Path) -> None:
+    lib = Library(config=LibraryConfig(vertical=False, holds=False))
+    lib.learn(synthetic_demo("d0", "reach", ["arc", "zigzag"], 0, any_rotation=True))
+    obj = to_json(lib)
+    obj["version"] = 1
+    for key in ("vertical", "holds"):
+        del obj["config"][key]
+    for p in obj["primitives"]:
+        for inst in p["instances"]:
+            del inst["vertical"], inst["still"]
+    old = from_json(obj)
+    assert (old.config.vertical, old.config.holds) == (False, False)
+    # it keeps learning in its own frames: the same shapes turned any way are instances
+    changes = old.learn(synthetic_demo("d1", "reach", ["arc", "zigzag"], 1, any_rotation=True))
+    assert [c.kind for c in changes] == ["instance", "instance"]
