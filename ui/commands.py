@@ -11,7 +11,9 @@ def add_commands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]
     from ui.features_command import add_features_command
     from ui.learn_command import add_learn_commands
     from ui.match_command import add_match_command
+    from ui.recognize_command import add_recognize_command
 
     add_features_command(subparsers)
     add_match_command(subparsers)
     add_learn_commands(subparsers)
+    add_recognize_command(subparsers)

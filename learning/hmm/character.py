@@ -1,0 +1,202 @@
+"""Character HMMs: one left-to-right Gaussian HMM per primitive, its size chosen by BIC.
+
+A character model is fitted with hmmlearn's `GaussianHMM` (diagonal covariances) on the
+standardized observation sequences of the primitive's instances. Left-to-right topology: the
+start probability is [1, 0, ...] and is not re-estimated; the transition matrix starts upper
+bidiagonal (stay or step to the next state), and Baum-Welch keeps its zeros at zero. Means and
+variances start from equal time slices of the instances, so state k models the k-th part of the
+motion. The number of states is the candidate of `state_candidates` with the lowest BIC
+(-2 log L + p log T, p the free parameters, T the observations).
+
+The last state leaves the primitive with `exit_prob` per observation, 1 / the mean number of
+observations the instances spend in it (Viterbi), which the continuous decoder needs.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from hmmlearn.hmm import GaussianHMM
+
+from learning.hmm.exceptions import HMMError
+
+MAX_STATES = 8  # largest left-to-right chain tried
+MAX_INSTANCES = 40  # instances a character is fitted on at most (holds collect hundreds)
+MIN_OBS_PER_STATE = 3  # the shortest instance needs this many observations per state
+MIN_VAR = 1e-2  # variance floor of the standardized features (their total variance is 1)
+FIT_ITER = 25  # Baum-Welch iterations
+FIT_TOL = 1e-3  # convergence on log-likelihood
+SEED = 0
+
+
+@dataclass(frozen=True)
+class CharacterHMM:
+    """A fitted left-to-right Gaussian HMM of one primitive.
+
+    Attributes:
+        name: the primitive's symbol.
+        startprob: (S,) start probabilities ([1, 0, ...]).
+        transmat: (S, S) transitions, upper bidiagonal, rows sum to 1.
+        means: (S, F) state means, standardized features.
+        variances: (S, F) diagonal variances.
+        exit_prob: per-observation probability of leaving the last state.
+        bic: BIC of the chosen size on the training data.
+        n_obs: observations it was trained on.
+    """
+
+    name: str
+    startprob: np.ndarray
+    transmat: np.ndarray
+    means: np.ndarray
+    variances: np.ndarray
+    exit_prob: float
+    bic: float
+    n_obs: int
+
+    @property
+    def n_states(self) -> int:
+        return len(self.startprob)
+
+    def to_hmmlearn(self) -> GaussianHMM:
+        """The same model as an hmmlearn `GaussianHMM` (for scoring and checks)."""
+        return as_hmmlearn(self.startprob, self.transmat, self.means, self.variances)
+
+    def log_emission(self, x: np.ndarray) -> np.ndarray:
+        """(T, S) log densities of observations (T, F) under each state."""
+        return log_gaussian(x, self.means, self.variances)
+
+    def score(self, x: np.ndarray) -> float:
+        """log P(x | model) of one isolated instance (T, F), ending in any state."""
+        from learning.hmm.forward import forward_log_likelihood
+
+        return forward_log_likelihood(
+            np.log(self.startprob + 1e-300), np.log(self.transmat + 1e-300), self.log_emission(x)
+        )
+
+
+def log_gaussian(x: np.ndarray, means: np.ndarray, variances: np.ndarray) -> np.ndarray:
+    """(T, S) diagonal-Gaussian log densities of x (T, F) for S states (S, F)."""
+    x = np.atleast_2d(x)
+    inv = 1.0 / variances
+    const = -0.5 * (means.shape[1] * np.log(2 * np.pi) + np.sum(np.log(variances), axis=1))
+    quad = (x**2) @ inv.T - 2.0 * x @ (means * inv).T + np.sum(means**2 * inv, axis=1)
+    return np.asarray(const - 0.5 * quad)
+
+
+def as_hmmlearn(
+    startprob: np.ndarray, transmat: np.ndarray, means: np.ndarray, variances: np.ndarray
+) -> GaussianHMM:
+    """An hmmlearn `GaussianHMM` with these parameters (diagonal covariances)."""
+    m = GaussianHMM(n_components=len(startprob), covariance_type="diag", min_covar=0.0)
+    m.n_features = means.shape[1]
+    m.startprob_ = startprob
+    m.transmat_ = transmat
+    m.means_ = means
+    m.covars_ = variances
+    return m
+
+
+def state_candidates(lengths: Sequence[int]) -> list[int]:
+    """Chain sizes to try: 1 to `MAX_STATES`, each leaving the shortest instance at least
+    `MIN_OBS_PER_STATE` observations per state."""
+    top = max(1, min(MAX_STATES, min(lengths) // MIN_OBS_PER_STATE))
+    return list(range(1, top + 1))
+
+
+def _initial(seqs: Sequence[np.ndarray], n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Left-to-right start: equal time slices of every instance give each state's data."""
+    parts: list[list[np.ndarray]] = [[] for _ in range(n)]
+    for x in seqs:
+        for k, chunk in enumerate(np.array_split(x, n)):
+            parts[k].append(chunk)
+    means = np.array([np.concatenate(p).mean(axis=0) for p in parts])
+    variances = np.array([np.concatenate(p).var(axis=0) for p in parts]) + MIN_VAR
+    mean_len = float(np.mean([len(x) for x in seqs]))
+    stay = np.full(n, 1.0 - n / max(mean_len, n + 1.0))
+    stay = np.clip(stay, 0.5, 0.98)
+    trans = np.diag(stay) + np.diag(1.0 - stay[:-1], 1)
+    trans[-1, -1] = 1.0
+    return means, variances, trans
+
+
+def _fit_size(seqs: Sequence[np.ndarray], n: int) -> tuple[GaussianHMM, float]:
+    x = np.concatenate(seqs)
+    lengths = [len(s) for s in seqs]
+    means, variances, trans = _initial(seqs, n)
+    m = GaussianHMM(
+        n_components=n,
+        covariance_type="diag",
+        min_covar=MIN_VAR,
+        n_iter=FIT_ITER,
+        tol=FIT_TOL,
+        init_params="",
+        params="tmc",
+        random_state=SEED,
+    )
+    start = np.zeros(n)
+    start[0] = 1.0
+    m.startprob_, m.transmat_, m.means_, m.covars_ = start, trans, means, variances
+    log = logging.getLogger("hmmlearn.base")
+    level = log.level
+    log.setLevel(logging.ERROR)  # hmmlearn logs EM steps that lose 1e-3 nats on tiny data
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            m.fit(x, lengths)
+    finally:
+        log.setLevel(level)
+    loglik = float(m.score(x, lengths))
+    f = x.shape[1]
+    free = (n - 1) + 2 * n * f  # n - 1 free transitions (the last row is fixed), means, variances
+    return m, -2.0 * loglik + free * np.log(len(x))
+
+
+def fit_character(name: str, sequences: Sequence[np.ndarray]) -> CharacterHMM:
+    """Fit the character HMM of one primitive.
+
+    Args:
+        name: the primitive's symbol.
+        sequences: its instances' standardized observations, each (T_i, F).
+
+    Raises:
+        HMMError: no instance, or an instance shorter than 2 observations.
+    """
+    seqs = [np.asarray(s, dtype=np.float64) for s in sequences][-MAX_INSTANCES:]
+    if not seqs or min(len(s) for s in seqs) < 2:
+        raise HMMError(
+            f"primitive {name}: need instances of >= 2 observations, got lengths "
+            f"{[len(s) for s in seqs]}"
+        )
+    best: tuple[GaussianHMM, float] | None = None
+    for n in state_candidates([len(s) for s in seqs]):
+        m, bic = _fit_size(seqs, n)
+        if best is None or bic < best[1]:
+            best = (m, bic)
+    assert best is not None
+    m, bic = best
+    n = m.n_components
+    trans = np.asarray(m.transmat_) * (np.eye(n) + np.eye(n, k=1))  # the zeros stay exact
+    trans /= trans.sum(axis=1, keepdims=True)
+    last = n - 1
+    in_last = [float(np.sum(m.predict(s) == last)) for s in seqs]
+    exit_prob = 1.0 / max(float(np.mean(in_last)), 1.0)
+    return CharacterHMM(
+        name=name,
+        startprob=np.asarray(m.startprob_, dtype=np.float64),
+        transmat=trans,
+        means=np.asarray(m.means_, dtype=np.float64),
+        variances=np.asarray(m._covars_, dtype=np.float64),
+        exit_prob=exit_prob,
+        bic=float(bic),
+        n_obs=int(sum(len(s) for s in seqs)),
+    )
+
+
+def recognize_isolated(models: Sequence[CharacterHMM], x: np.ndarray) -> list[tuple[str, float]]:
+    """(name, log-likelihood per observation) of every model for one instance, best first."""
+    scores = [(m.name, m.score(x) / max(len(x), 1)) for m in models]
+    return sorted(scores, key=lambda s: -s[1])

@@ -1,0 +1,126 @@
+"""Recognition of a whole demonstration: primitive sequence, skill ranking, unambiguous time.
+
+- Primitives: per arm, Viterbi over the pooled composite (every character joined by the
+  primitive transition model of all skills), finished recordings weighted by the end
+  probabilities; the runs of the path are the primitives with their boundaries.
+- Skills: the streaming filters (`learning/hmm/streaming.py`) run over the observations; the
+  ranking is their posterior at the end with the end probabilities.
+- Unambiguous time: the earliest observation time from which the on-line posterior's best skill
+  is the final one with probability >= `UNAMBIGUOUS_P` at every later observation (None if the
+  final best skill never stays that sure).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from learning.hmm.composite import runs_of, viterbi
+from learning.hmm.features import arm_observations
+from learning.hmm.model import HierarchicalModel
+from learning.hmm.streaming import EVIDENCE_WEIGHT, UNAMBIGUOUS_P, StreamingRecognizer
+from learning.hmm.words import REST
+
+if TYPE_CHECKING:
+    from learning.library import Demonstration
+
+
+@dataclass(frozen=True)
+class PrimitiveSpan:
+    """A recognized primitive: its symbol, the arm, start and end times (s)."""
+
+    name: str
+    arm: str
+    start_s: float
+    end_s: float
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """Result of `recognize`.
+
+    Attributes:
+        primitives: spans of both arms ordered by start time.
+        skills: (skill, probability), best first.
+        unambiguous_at_s: module docstring; None if never.
+        t: (T,) observation times, s.
+        trace: (T, K) on-line skill posteriors, columns in `skill_names` order.
+        skill_names: the K skills.
+    """
+
+    primitives: list[PrimitiveSpan]
+    skills: list[tuple[str, float]]
+    unambiguous_at_s: float | None
+    t: np.ndarray
+    trace: np.ndarray
+    skill_names: list[str]
+
+    def to_json(self) -> dict[str, object]:
+        """The `workcell recognize --json` contract."""
+        return {
+            "primitives": [
+                {"name": p.name, "start_s": p.start_s, "end_s": p.end_s} for p in self.primitives
+            ],
+            "skills": [{"name": k, "probability": q} for k, q in self.skills],
+            "unambiguous_at_s": self.unambiguous_at_s,
+        }
+
+
+def decode_primitives(model: HierarchicalModel, demo: Demonstration) -> list[PrimitiveSpan]:
+    """Viterbi decoding of both arms into primitive spans, ordered by start."""
+    spans = []
+    for arm in model.arms:
+        a = demo.arms[arm]
+        o = arm_observations(demo.t, a.pos, a.force, a.grip)
+        if len(o.t) == 0:
+            continue
+        c = model.composite(None, arm)
+        log_b = model.table.log_densities(o.x)[:, c.rows]
+        for r in runs_of(c, viterbi(c, log_b)):
+            if r.symbol != REST:
+                t0 = float(demo.t[0] if r.start == 0 else o.t[r.start - 1])
+                spans.append(PrimitiveSpan(r.symbol, arm, t0, float(o.t[r.end - 1])))
+    return sorted(spans, key=lambda s: (s.start_s, s.arm))
+
+
+def unambiguous_time(t: np.ndarray, trace: np.ndarray, best: int) -> float | None:
+    """Earliest t from which column `best` of trace (T, K) stays >= `UNAMBIGUOUS_P`."""
+    sure = trace[:, best] >= UNAMBIGUOUS_P
+    if not len(sure) or not sure[-1]:
+        return None
+    k = len(sure) - 1
+    while k > 0 and sure[k - 1]:
+        k -= 1
+    return float(t[k])
+
+
+def recognize(
+    model: HierarchicalModel, demo: Demonstration, *, evidence_weight: float = EVIDENCE_WEIGHT
+) -> Recognition:
+    """Recognize a demonstration (labels are never read: only `demo.t` and `demo.arms`)."""
+    rec = StreamingRecognizer(model, evidence_weight=evidence_weight)
+    obs = {a: arm_observations(demo.t, x.pos, x.force, x.grip) for a, x in demo.arms.items()}
+    n = min(len(obs[a].t) for a in rec.arms)
+    dens = {a: model.table.log_densities(obs[a].x[:n]) for a in rec.arms}
+    names = rec.skills
+    trace = np.zeros((n, len(names)))
+    for i in range(n):
+        rec.step({a: d[i] for a, d in dens.items()})
+        post = rec.skill_posterior()
+        trace[i] = [post[k] for k in names]
+    final = rec.skill_posterior(finished=True)
+    t = obs[rec.arms[0]].t[:n]
+    best = names.index(next(iter(final)))
+    trace_final = trace.copy()
+    if n:
+        trace_final[-1] = [final[k] for k in names]
+    return Recognition(
+        primitives=decode_primitives(model, demo),
+        skills=list(final.items()),
+        unambiguous_at_s=unambiguous_time(t, trace_final, best),
+        t=t,
+        trace=trace_final,
+        skill_names=names,
+    )

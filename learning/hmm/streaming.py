@@ -1,0 +1,138 @@
+"""On-line recognition: one 500 Hz sample at a time, no rescoring of the prefix.
+
+Per arm, `CausalFeatures` turns samples into an observation every `OBS_STEP` samples; each
+observation's log densities are computed once for the whole emission table, then every forward
+filter advances by one step (`learning/hmm/forward.py`):
+
+- one filter per (skill, arm) on the skill's composite: log P(o_1..o_t | skill, arm);
+- one filter per arm on the pooled composite: the primitive posterior P(primitive_t | o_1..o_t).
+
+Skill posterior: P(k | o) proportional to exp(w sum over arms of log P(o_arm | k)), uniform prior;
+`finished=True` adds each composite's end probabilities (the recording is over). w is
+`EVIDENCE_WEIGHT`: observations 20 ms apart are far from independent, and the plain product
+overstates the evidence (w = 1 would be the textbook HMM posterior).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from learning.hmm.dictionary import DictionaryQuery
+from learning.hmm.features import CausalFeatures
+from learning.hmm.forward import ForwardFilter
+from learning.hmm.model import HierarchicalModel
+from learning.hmm.words import REST
+
+EVIDENCE_WEIGHT = 0.1  # per observation: about one independent observation in ten (200 ms)
+UNAMBIGUOUS_P = 0.95  # the best skill's posterior at which the match is unambiguous
+MIN_TOKEN_OBS = 5  # observations a primitive must lead the pooled filter to count as recognized
+
+
+@dataclass(frozen=True)
+class ArmSample:
+    """One arm's sample: pos (3,) m, force (3,) N, grip jaw opening."""
+
+    pos: npt.ArrayLike
+    force: npt.ArrayLike
+    grip: float
+
+
+class StreamingRecognizer:
+    """Skill and primitive posteriors updated per sample (module docstring)."""
+
+    def __init__(self, model: HierarchicalModel, *, evidence_weight: float = EVIDENCE_WEIGHT):
+        self.model = model
+        self.weight = evidence_weight
+        self.table = model.table
+        self.skills = model.skills
+        self.arms = model.arms
+        self.features = {a: CausalFeatures() for a in self.arms}
+        self.composites = {
+            (k, a): model.composite(k, a)
+            for k in self.skills
+            for a in self.arms
+            if a in model.words[k]
+        }
+        self.filters = {
+            key: ForwardFilter(c.log_start, c.trans) for key, c in self.composites.items()
+        }
+        self.pooled = {a: model.composite(None, a) for a in self.arms}
+        self.pooled_filters = {
+            a: ForwardFilter(c.log_start, c.trans) for a, c in self.pooled.items()
+        }
+        self._symbols = {a: c.symbols for a, c in self.pooled.items()}
+        self._lead = {a: (REST, 0) for a in self.arms}
+        self.recognized: list[str] = []  # arm-tagged primitive symbols, in order
+        self.t_obs = 0
+
+    def push(self, samples: Mapping[str, ArmSample]) -> bool:
+        """Take one sample per arm; True when it completed an observation."""
+        obs = {}
+        for arm in self.arms:
+            s = samples[arm]
+            o = self.features[arm].push(s.pos, s.force, s.grip)
+            if o is not None:
+                obs[arm] = o
+        if not obs:
+            return False
+        self.step({a: self.table.log_densities(x) for a, x in obs.items()})
+        return True
+
+    def step(self, log_b: Mapping[str, np.ndarray]) -> None:
+        """Advance every filter by one observation given the table's log densities per arm."""
+        for (_, arm), f in self.filters.items():
+            f.step(log_b[arm][self.composites[(_, arm)].rows])
+        for arm, f in self.pooled_filters.items():
+            f.step(log_b[arm][self.pooled[arm].rows])
+            self._track(arm, f)
+        self.t_obs += 1
+
+    def _track(self, arm: str, f: ForwardFilter) -> None:
+        """Count a primitive as recognized once it leads the pooled posterior long enough."""
+        post = f.posterior()
+        syms = self._symbols[arm]
+        best = str(syms[int(np.argmax(post))])
+        lead, n = self._lead[arm]
+        n = n + 1 if best == lead else 1
+        self._lead[arm] = (best, n)
+        if best != REST and n == MIN_TOKEN_OBS:
+            self.recognized.append(f"{arm}:{best}")
+
+    def log_likelihoods(self, *, finished: bool = False) -> dict[str, float]:
+        """Skill -> sum over arms of log P(o_arm | skill) (with end probabilities if finished)."""
+        out = {}
+        for k in self.skills:
+            total = 0.0
+            for a in self.arms:
+                if (k, a) not in self.filters:
+                    total += -np.inf
+                    continue
+                c = self.composites[(k, a)]
+                total += self.filters[(k, a)].log_likelihood(c.log_end if finished else None)
+            out[k] = total
+        return out
+
+    def skill_posterior(self, *, finished: bool = False) -> dict[str, float]:
+        """Skill -> posterior probability, best first."""
+        ll = self.log_likelihoods(finished=finished)
+        v = self.weight * np.array([ll[k] for k in self.skills])
+        p = np.exp(v - np.max(v))
+        p /= p.sum()
+        order = np.argsort(-p, kind="stable")
+        return {self.skills[i]: float(p[i]) for i in order}
+
+    def primitive_posterior(self, arm: str) -> dict[str, float]:
+        """Primitive symbol (or rest) -> P(current | observations so far) on one arm."""
+        post = self.pooled_filters[arm].posterior()
+        out: dict[str, float] = {}
+        for s, q in zip(self._symbols[arm], post, strict=True):
+            out[str(s)] = out.get(str(s), 0.0) + float(q)
+        return out
+
+    def dictionary(self) -> DictionaryQuery:
+        """The dictionary's answer for the primitives recognized so far."""
+        return self.model.dictionary.query(self.recognized)

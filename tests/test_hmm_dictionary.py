@@ -1,0 +1,48 @@
+"""The dictionary (prefix tree) and the word models: possible skills by prefix, new entries,
+scores that prefer the skill a sequence came from."""
+
+from __future__ import annotations
+
+import pytest
+
+from learning.hmm.dictionary import Dictionary
+from learning.hmm.words import REST, Run, WordModel
+
+
+def _runs(symbols: list[str], length: int = 10) -> list[Run]:
+    return [Run(s, k * length, (k + 1) * length) for k, s in enumerate(symbols)]
+
+
+def test_prefix_query_narrows_to_one_skill_where_sequences_diverge():
+    d = Dictionary()
+    assert d.insert(["a", "b", "c"], "knot1") == "new_skill"
+    assert d.insert(["a", "b", "c"], "knot1") == "known"
+    assert d.insert(["a", "b", "d", "e"], "knot2") == "new_skill"
+    assert d.insert(["a", "b", "c", "f"], "knot1") == "new_entry"  # matched nothing: accepted
+    q = d.query(["a", "b"])
+    assert q.complete and not q.unambiguous
+    assert q.skills == pytest.approx({"knot1": 0.75, "knot2": 0.25})
+    q = d.query(["a", "b", "d"])
+    assert q.unambiguous and q.skills == {"knot2": 1.0}
+    q = d.query(["a", "x"])
+    assert not q.complete and q.matched == 1
+    assert len(d.entries()) == 3
+
+
+def test_word_model_scores_its_own_sequences_higher():
+    k1, k2 = WordModel(), WordModel()
+    for _ in range(3):
+        k1.add(_runs(["a", REST, "b", "c"]))
+        k2.add(_runs(["a", REST, "b", "d", "d"]))
+    s1, s2 = _runs(["a", REST, "b", "c"]), _runs(["a", REST, "b", "d", "d"])
+    assert k1.log_score(s1) > k2.log_score(s1) + 2.0
+    assert k2.log_score(s2) > k1.log_score(s2) + 2.0
+    p = k1.probabilities(k1.after["b"], ["a", "b", "c", REST])
+    assert p["c"] == pytest.approx((3 + 0.1) / (3 + 0.4))
+
+
+def test_duration_model_prefers_seen_lengths():
+    w = WordModel()
+    for n in (40, 44, 48):
+        w.add([Run("wind", 0, n)])
+    assert w.log_score([Run("wind", 0, 44)]) > w.log_score([Run("wind", 0, 88)]) + 3.0  # 2.8 sd of log duration
