@@ -12,8 +12,10 @@ def add_commands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]
     from ui.learn_command import add_learn_commands
     from ui.match_command import add_match_command
     from ui.recognize_command import add_recognize_command
+    from ui.serve_command import add_serve_command
 
     add_features_command(subparsers)
     add_match_command(subparsers)
     add_learn_commands(subparsers)
     add_recognize_command(subparsers)
+    add_serve_command(subparsers)
