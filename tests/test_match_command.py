@@ -89,3 +89,59 @@ def test_bad_input_is_one_error_line(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert main(["match", str(bad), str(tmp_path / "missing.csv")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
+
+
+def _write_csv(path: Path, t: np.ndarray, pos: np.ndarray, force: np.ndarray) -> Path:
+    np.savetxt(
+        path, np.column_stack([t, pos, force]), delimiter=",", header="t,x,y,z,fx,fy,fz",
+        comments="",
+    )  # fmt: skip
+    return path
+
+
+def test_force_channel_picks_the_copy_with_the_same_force(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """B holds the primitive twice, the same path both times; only the second copy is done with
+    A's force profile. Positions alone cannot tell the copies apart; with the force channel
+    the best match is the second copy."""
+    rng = np.random.default_rng(5)
+    primitive = smooth_curve(rng, 1000, sigma=20.0)
+    profile = 0.5 + 0.3 * np.sin(np.linspace(0.0, 3 * np.pi, 1000))  # N
+    parts_a = [smooth_curve(rng, 1200, sigma=20.0), primitive, smooth_curve(rng, 1200, sigma=20.0)]
+    parts_b = [
+        smooth_curve(rng, 1000, sigma=20.0), primitive, smooth_curve(rng, 1000, sigma=20.0),
+        primitive, smooth_curve(rng, 1000, sigma=20.0),
+    ]  # fmt: skip
+    force_a = np.concatenate([np.full(1200, 0.2), profile, np.full(1200, 0.2)])
+    force_b = np.concatenate(
+        [np.full(1000, 0.2), np.full(1000, 1.5), np.full(1000, 0.2), profile, np.full(1000, 0.2)]
+    )
+    paths = []
+    for name, parts, f in (("a", parts_a, force_a), ("b", parts_b, force_b)):
+        pos = chain(parts)
+        t = np.arange(len(pos)) / RATE_HZ
+        mag = np.column_stack([f[: len(pos)], np.zeros((len(pos), 2))])
+        paths.append(_write_csv(tmp_path / f"{name}.csv", t, pos, mag))
+    # the second copy spans B's samples 3000-4000: 30-40 s
+    assert main(["match", *map(str, paths), "--json", "-k", "1", "--force-weight", "1"]) == 0
+    best = json.loads(capsys.readouterr().out)["matches"][0]
+    assert 29.9 <= best["b"][0] < best["b"][1] <= 40.1
+    assert best["b"][1] - best["b"][0] >= 5.0
+    assert 11.9 <= best["a"][0] < best["a"][1] <= 22.1
+    # positions alone: the best match scores about as high (either copy will do)
+    assert main(["match", *map(str, paths), "--json", "-k", "2"]) == 0
+    plain = json.loads(capsys.readouterr().out)["matches"]
+    assert plain[0]["score"] > 0.9 * best["score"]
+
+
+def test_channels_need_their_columns(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    t = np.arange(200) / RATE_HZ
+    pos = np.column_stack([0.01 * np.cos(t), 0.01 * np.sin(t), 0.001 * t])
+    path = tmp_path / "plain.csv"
+    np.savetxt(path, np.column_stack([t, pos]), delimiter=",", header="t,x,y,z", comments="")
+    assert main(["match", str(path), str(path), "--orientation-weight", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "plain.csv" in err and "qw, qx, qy, qz" in err
+    assert main(["match", str(path), str(path), "--force-weight", "-1"]) == 2
+    assert "--force-weight -1" in capsys.readouterr().err
