@@ -48,12 +48,19 @@ def browser() -> Iterator[Any]:
             b.close()
 
 
+def _truthy(value: Any) -> bool:
+    """bool() that also takes arrays (non-empty is true)."""
+    if value is None or value is False:
+        return False
+    return len(value) > 0 if hasattr(value, "__len__") else bool(value)
+
+
 def wait_for(predicate: Any, timeout_s: float, what: str, poll_s: float = 0.05) -> Any:
     """Poll `predicate()` until truthy; its value, or AssertionError naming `what`."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         value = predicate()
-        if value:
+        if _truthy(value):
             return value
         time.sleep(poll_s)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
