@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import os
+import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -36,12 +37,17 @@ def chromium_missing_reason() -> str | None:
 
 
 @contextmanager
-def browser() -> Iterator[Any]:
-    """A headless chromium (playwright Browser) for one test module."""
+def browser(*, nice: int = 0) -> Iterator[Any]:
+    """A headless chromium (playwright Browser); `nice` > 0 runs it at a lower CPU priority."""
     from playwright.sync_api import sync_playwright
 
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
+    with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
+        executable = CHROMIUM
+        if nice > 0:
+            executable = Path(tmp) / "chromium-nice"
+            executable.write_text(f'#!/bin/sh\nexec nice -n {int(nice)} {CHROMIUM} "$@"\n')
+            executable.chmod(0o755)
+        b = pw.chromium.launch(executable_path=str(executable), headless=True, args=CHROMIUM_ARGS)
         try:
             yield b
         finally:

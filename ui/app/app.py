@@ -120,10 +120,10 @@ class WorkcellApp:
     # -- clients and the seat ------------------------------------------------------------------
     def _connect(self, client: viser.ClientHandle) -> None:
         cid = client.client_id
-        self.clients[cid] = client
         self.controls[cid] = ClientControls(client.gui, cid, self)
         if self.seat.take(cid):
             self._give_gizmos(client)
+        self.clients[cid] = client  # last: a page counts as connected once it is set up
         self._refresh_roles()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import trimesh
 
-FLOOR_HALF_M = 0.5  # drawn extent of an infinite plane, metres (the model's plane size if set)
+PLANE_HALF_M = 3.0  # drawn half-extent of planes at least, metres: the floor reaches the horizon
 
 
 @dataclass(frozen=True)
@@ -42,8 +42,8 @@ def geom_rgb(model: mujoco.MjModel, geom: int) -> tuple[int, int, int]:
 
 
 def _plane(size: np.ndarray) -> trimesh.Trimesh:
-    half_x = size[0] if size[0] > 0 else FLOOR_HALF_M
-    half_y = size[1] if size[1] > 0 else FLOOR_HALF_M
+    half_x = max(size[0], PLANE_HALF_M)
+    half_y = max(size[1], PLANE_HALF_M)
     box = trimesh.creation.box(extents=(2 * half_x, 2 * half_y, 1e-4))
     box.apply_translation((0.0, 0.0, -5e-5))  # top face at the plane
     return box

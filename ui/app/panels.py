@@ -72,7 +72,7 @@ class SharedPanels:
     def __init__(self, gui: viser.GuiApi) -> None:
         self.status = gui.add_markdown("starting...", order=1)
         self._forces: deque[tuple[float, float, float]] = deque()
-        with gui.add_folder("Shaft forces", order=4):
+        with gui.add_folder("Shaft forces", order=3):
             self.plot = gui.add_uplot(
                 (np.zeros(2), np.zeros(2), np.zeros(2)),
                 (
@@ -166,7 +166,7 @@ class ClientControls:
 
             command.on_trigger(toggle)
         self.scale.on_update(from_page(lambda: actions.set_scale(cid, float(self.scale.value))))
-        with gui.add_folder("Record", order=3):
+        with gui.add_folder("Record", order=4):
             self.task = gui.add_text("Task", "demo", hint="task name, e.g. knot2")
             self.operator = gui.add_text("Operator", "", hint="your name")
             self.record = gui.add_button("Record", color="red")

@@ -16,8 +16,8 @@ from ui.app.geometry import geom_mesh
 THREAD_RGB = (40, 60, 230)
 THREAD_THICKNESS_PX = 3.0  # screen pixels: the 0.8 mm suture would be under 2 px wide
 TRAIL_RGB = {"left": (60, 200, 90), "right": (230, 140, 30)}
-TRAIL_THICKNESS_PX = 2.0
-TRAIL_POINTS = 90  # frames of tip path kept per arm (3 s at 30 Hz)
+TRAIL_THICKNESS_PX = 3.0
+TRAIL_POINTS = 150  # tip positions kept per arm (the last 3-5 s of motion)
 
 
 def mats_to_wxyz(mats: np.ndarray) -> np.ndarray:

@@ -101,6 +101,9 @@ class StylusSource:
         self.grip_closed = False
         self.clutch = False
         self._reanchor = False
+        self._version = 0
+        self._cached_key: tuple[int, bool, bool] | None = None
+        self._cached = PhantomSample(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
 
     @property
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -112,13 +115,19 @@ class StylusSource:
         """Check a gizmo pose from the page and use it (or not); returns what was wrong."""
         with self._lock:
             checked = check_pose(self.arm, position, wxyz, home_m=self.home_m, last_good=self._pose)
-            self._pose = (checked.position, checked.wxyz)
+            old_pos, old_wxyz = self._pose
+            if not (
+                np.array_equal(checked.position, old_pos) and np.array_equal(checked.wxyz, old_wxyz)
+            ):
+                self._pose = (checked.position, checked.wxyz)
+                self._version += 1
         return checked.problem
 
     def reset(self, home_m: np.ndarray, home_wxyz: np.ndarray) -> None:
         with self._lock:
             self.home_m = np.asarray(home_m, dtype=float).copy()
             self._pose = (self.home_m.copy(), np.asarray(home_wxyz, dtype=float).copy())
+            self._version += 1
         self._reanchor = True
 
     def reanchor(self) -> None:
@@ -126,9 +135,17 @@ class StylusSource:
 
     def read(self, t: float) -> PhantomSample:
         """The device reading (position (3,) m and quaternion, device frame) at any time."""
-        position, wxyz = self.pose
-        device_pos = DEVICE_TO_WORLD.T @ (position - self.home_m)
-        device_rot = DEVICE_TO_WORLD.T @ quat_to_mat(wxyz) @ DEVICE_TO_WORLD
         clutch = self.clutch or self._reanchor
         self._reanchor = False
-        return PhantomSample(device_pos, mat_to_quat(device_rot), self.grip_closed, clutch)
+        with self._lock:
+            pose, version = self._pose, self._version
+        key = (version, self.grip_closed, clutch)
+        if key != self._cached_key:  # the pose changes at page rates, not at 1 kHz
+            position, wxyz = pose
+            device_pos = DEVICE_TO_WORLD.T @ (position - self.home_m)
+            device_rot = DEVICE_TO_WORLD.T @ quat_to_mat(wxyz) @ DEVICE_TO_WORLD
+            self._cached = PhantomSample(
+                device_pos, mat_to_quat(device_rot), self.grip_closed, clutch
+            )
+            self._cached_key = key
+        return self._cached
