@@ -64,13 +64,13 @@ def adjusted_rand_index(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def decompose(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, int, bool]]:
-    """(arm, t0 s, t1 s, primitive id or -1, hold) per segment, matched as `Library.learn`
-    does."""
+    """(arm, t0 s, t1 s, primitive id or -1, hold) per run of `Library.decompose` (what
+    `Library.learn` would do, nothing added)."""
     out = []
-    for seg in lib.segments(demo):
-        p, d = lib.best_match(seg)
-        known = p is not None and d <= lib.config.threshold_scale * p.threshold()
-        out.append((seg.source[1], seg.source[2], seg.source[3], p.id if known else -1, seg.still))
+    for run in lib.decompose(demo):
+        seg = run.segment
+        pid = run.primitive if run.primitive is not None else -1
+        out.append((seg.source[1], seg.source[2], seg.source[3], pid, seg.still))
     return out
 
 

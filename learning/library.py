@@ -22,6 +22,9 @@ from learning.segmentation import detect_boundaries
 MIN_EXTENT_M = 0.003  # m, bounding-box diagonal below which a segment is still (path length
 # is not used: tremor adds to it in proportion to the duration)
 MIN_SEGMENT_S = 0.15  # s, shorter segments are boundary jitter
+UNKNOWN_COST = 2.0  # per second of a run that matches no primitive (a match costs d / tau <= 1)
+MERGE_COST = 1e-3  # per joined piece: with nothing known, the boundaries' own pieces win
+GRIP_INSET_S = 0.1  # s inside a segment's ends where its gripper states are read
 
 
 @dataclass(frozen=True)
@@ -63,12 +66,36 @@ class LibraryConfig:
     initial_value: float = 0.5
     prune_value: float = 0.2  # pruned below this ...
     min_updates: int = 3  # ... after at least this many updates
-    fuse_distance: float = 0.1  # means closer than this fuse
+    fuse_distance: float = 0.25  # means closer than this fuse
     split_min: int = 3  # each side of a split needs this many instances
     split_gap: float = 3.0  # between-cluster / within-cluster mean distance to split
     threshold_scale: float = 1.0  # multiplies each primitive's adaptive threshold
     vertical: bool = True  # canonical frames keep world z (gravity and the pad fix it)
     holds: bool = True  # still stretches become hold segments (matched by gripper state)
+    max_run: int = 3  # adjacent pieces that decompose() may join into one segment
+
+
+@dataclass(frozen=True)
+class Decomposed:
+    """One run of `Library.decompose`: its segment, the primitive it matches (None if it
+    matches nothing), the distance to the nearest primitive and that primitive's threshold,
+    and how many adjacent pieces it joins."""
+
+    segment: Segment
+    primitive: int | None
+    distance: float
+    threshold: float
+    pieces: int
+
+
+@dataclass(frozen=True)
+class _ArmPieces:
+    demo: str
+    t: np.ndarray
+    name: str
+    arm: ArmTrack
+    closed: np.ndarray
+    ranges: list[tuple[int, int]]
 
 
 @dataclass
@@ -81,8 +108,8 @@ class Library:
     next_id: int = 1
     config: LibraryConfig = field(default_factory=LibraryConfig)
 
-    def segments(self, demo: Demonstration) -> list[Segment]:
-        """The moving per-arm segments of a demonstration, in time order."""
+    def _pieces(self, demo: Demonstration) -> list[_ArmPieces]:
+        """Per arm, the sample ranges between consecutive boundaries (shared by the arms)."""
         t = np.asarray(demo.t, dtype=np.float64)
         if t.ndim != 1 or t.size < 8 or not demo.arms:
             raise LearningError(f"{demo.name}: need >= 8 samples and one arm, got {t.size}")
@@ -102,27 +129,77 @@ class Library:
             g = np.asarray(arm.grip, dtype=np.float64)
             lo, hi = np.percentile(g, [5, 95])
             closed = g < lo + 0.5 * (hi - lo) if hi - lo > 1e-9 else np.zeros(g.size, bool)
+            ranges = []
             for i0, j in zip(idx[:-1], idx[1:], strict=True):
                 i1 = min(int(j), t.size - 1)
                 if i1 - i0 < 4 or t[i1] - t[i0] < MIN_SEGMENT_S:
                     continue
-                extent = float(np.linalg.norm(np.ptp(arm.pos[i0 : i1 + 1], axis=0)))
-                still = extent < MIN_EXTENT_M
-                if still and not self.config.holds:
+                if self._is_still(arm, int(i0), i1) and not self.config.holds:
                     continue
-                sl = slice(int(i0), i1 + 1)
-                out.append(
-                    describe_segment(
-                        t[sl],
-                        arm.pos[sl],
-                        arm.quat[sl],
-                        arm.force[sl],
-                        (bool(closed[i0]), bool(closed[i1])),
-                        source=(demo.name, name, float(t[i0]), float(t[i1])),
-                        vertical=self.config.vertical,
-                        still=still,
-                    )
-                )
+                ranges.append((int(i0), i1))
+            out.append(_ArmPieces(demo.name, t, name, arm, closed, ranges))
+        return out
+
+    @staticmethod
+    def _is_still(arm: ArmTrack, i0: int, i1: int) -> bool:
+        return float(np.linalg.norm(np.ptp(arm.pos[i0 : i1 + 1], axis=0))) < MIN_EXTENT_M
+
+    def _describe(self, pieces: _ArmPieces, i0: int, i1: int) -> Segment:
+        t, arm, sl = pieces.t, pieces.arm, slice(i0, i1 + 1)
+        return describe_segment(
+            t[sl],
+            arm.pos[sl],
+            arm.quat[sl],
+            arm.force[sl],
+            _grip_state(t, pieces.closed, i0, i1),
+            source=(pieces.demo, pieces.name, float(t[i0]), float(t[i1])),
+            vertical=self.config.vertical,
+            still=self._is_still(arm, i0, i1),
+        )
+
+    def segments(self, demo: Demonstration) -> list[Segment]:
+        """The per-arm segments between consecutive boundaries (holds included when
+        `config.holds`), arm by arm, in time order."""
+        return [self._describe(p, i0, i1) for p in self._pieces(demo) for i0, i1 in p.ranges]
+
+    def decompose(self, demo: Demonstration) -> list[Decomposed]:
+        """The demonstration as known primitives where it can be, arm by arm, in time order.
+
+        Each arm's pieces (`segments`) are grouped into runs of 1 to `config.max_run`
+        adjacent pieces by dynamic programming, minimizing the sum over runs of duration x
+        (distance / threshold of the matched primitive, or `UNKNOWN_COST` if the run matches
+        nothing), plus `MERGE_COST` per merged piece: a stop that the boundaries found in this
+        demonstration but not in the primitive's instances (or the reverse) does not turn one
+        action into two unknown ones. Nothing is changed.
+        """
+        out: list[Decomposed] = []
+        for pieces in self._pieces(demo):
+            r = pieces.ranges
+            n = len(r)
+            best = [0.0] + [float("inf")] * n
+            choice: list[Decomposed | None] = [None] * (n + 1)
+            for j in range(1, n + 1):
+                for k in range(1, min(self.config.max_run, j) + 1):
+                    i = j - k
+                    if any(r[m][1] != r[m + 1][0] for m in range(i, j - 1)):
+                        break  # a dropped piece between: not adjacent
+                    seg = self._describe(pieces, r[i][0], r[j - 1][1])
+                    p, d = self.best_match(seg)
+                    tau = self.config.threshold_scale * p.threshold() if p is not None else 0.0
+                    known = p is not None and d <= tau
+                    ratio = d / tau if known and tau > 0 else UNKNOWN_COST
+                    cost = best[i] + seg.duration_s * ratio + MERGE_COST * (k - 1)
+                    if cost < best[j]:
+                        best[j] = cost
+                        choice[j] = Decomposed(seg, p.id if known and p else None, d, tau, k)
+            runs = []
+            j = n
+            while j > 0:
+                c = choice[j]
+                assert c is not None
+                runs.append(c)
+                j -= c.pieces
+            out += runs[::-1]
         return out
 
     def best_match(self, seg: Segment) -> tuple[Primitive | None, float]:
@@ -139,17 +216,26 @@ class Library:
         changes: list[Change] = []
         before = set(self.primitives)
         matched: set[int] = set()
-        for seg in self.segments(demo):
-            p, d = self.best_match(seg)
+        for run in self.decompose(demo):
+            seg = run.segment
             src = {"t0_s": seg.source[2], "t1_s": seg.source[3]}
-            if p is not None and d <= (tau := self.config.threshold_scale * p.threshold()):
+            what = f"{seg.source[1]} {_kind(seg)}" + (
+                f" of {run.pieces} pieces" if run.pieces > 1 else ""
+            )
+            p: Primitive | None
+            if run.primitive is not None:
+                p, d, tau = self.primitives[run.primitive], run.distance, run.threshold
+            else:  # perhaps a primitive created from an earlier part of this demonstration
+                p, d = self.best_match(seg)
+                tau = self.config.threshold_scale * p.threshold() if p is not None else 0.0
+            if p is not None and d <= tau:
                 p.add(seg, demo.skill)
                 matched.add(p.id)
                 changes.append(
                     Change(
                         "instance",
                         (p.id,),
-                        f"{seg.source[1]} {_kind(seg)} within threshold",
+                        f"{what} within threshold",
                         demo.name,
                         {"distance": d, "threshold": tau, **src},
                     )
@@ -160,13 +246,7 @@ class Library:
                 self.primitives[new.id] = new
                 self.next_id += 1
                 changes.append(
-                    Change(
-                        "create",
-                        (new.id,),
-                        f"{seg.source[1]} {_kind(seg)} matched no primitive",
-                        demo.name,
-                        nearest,
-                    )
+                    Change("create", (new.id,), f"{what} matched no primitive", demo.name, nearest)
                 )
         self._update_values(demo, before, matched)
         changes += self._fuse(demo.name) + self._split(demo.name) + self._prune(demo.name)
@@ -299,6 +379,16 @@ class Library:
                 for p in self.primitives.values()
             ],
         }
+
+
+def _grip_state(t: np.ndarray, closed: np.ndarray, i0: int, i1: int) -> tuple[bool, bool]:
+    """Jaws closed at the start and at the end of samples i0..i1, read `GRIP_INSET_S` (or a
+    quarter of the segment) inside it: the cuts sit on gripper events, where the state read at
+    the cut itself is whichever side the sample fell on."""
+    inset = min(GRIP_INSET_S, 0.25 * float(t[i1] - t[i0]))
+    j0 = min(int(np.searchsorted(t, t[i0] + inset)), i1)
+    j1 = max(int(np.searchsorted(t, t[i1] - inset)), i0)
+    return bool(closed[j0]), bool(closed[j1])
 
 
 def _kind(seg: Segment) -> str:

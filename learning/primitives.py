@@ -19,7 +19,8 @@ approximation), and the ranges of its parameters over the instances.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -78,6 +79,11 @@ class Segment:
     source: tuple[str, str, float, float] = ("", "", 0.0, 0.0)
     vertical: bool = False
     still: bool = False
+
+    @functools.cached_property
+    def quats(self) -> np.ndarray:
+        """(M, 4) wxyz quaternions of `ori` (for the geodesic orientation distance)."""
+        return _quats(self.ori)
 
     def params(self) -> dict[str, float]:
         """Scalar parameters whose ranges a primitive keeps."""
@@ -177,9 +183,11 @@ def describe_segment(
             f"positions and forces must be ({tt.size}, 3), got {p.shape}, {f.shape}"
         )
     c, axes = canonical_frame(p, vertical=vertical)
+    # orientations at 8 x `samples` instants are plenty for `samples` points (and cheaper)
+    sub = np.unique(np.linspace(0, tt.size - 1, min(tt.size, 8 * samples)).round().astype(int))
     return Segment(
         pos=_resample(tt, (p - c) @ axes.T, samples),
-        ori=_resample(tt, rotation_vectors(quat), samples),
+        ori=_resample(tt[sub], rotation_vectors(np.asarray(quat)[sub]), samples),
         force=_resample(tt, f @ axes.T, samples),
         duration_s=float(tt[-1] - tt[0]),
         grip=grip,
@@ -208,18 +216,26 @@ def align_to(seg: Segment, ref_pos: np.ndarray) -> Segment:
     return dataclasses.replace(seg, pos=seg.pos @ r.T, force=seg.force @ r.T)
 
 
-def _geodesic_angles(rv_a: np.ndarray, rv_b: np.ndarray) -> np.ndarray:
-    """(M,) angles, rad in [0, pi], between the rotations of two (M, 3) rotation-vector curves."""
+def _quats(rv: np.ndarray) -> np.ndarray:
+    """(M, 4) unit quaternions wxyz of (M, 3) rotation vectors."""
+    angle = np.sqrt(np.sum(rv * rv, axis=1))
+    axis = rv / np.maximum(angle, 1e-12)[:, None]
+    return np.column_stack([np.cos(angle / 2), np.sin(angle / 2)[:, None] * axis])
 
-    def quats(rv: np.ndarray) -> np.ndarray:
-        angle = np.linalg.norm(rv, axis=1)
-        axis = rv / np.maximum(angle, 1e-12)[:, None]
-        return np.column_stack([np.cos(angle / 2), np.sin(angle / 2)[:, None] * axis])
 
-    qa, qb = quats(rv_a), quats(rv_b)
+def _geodesic_angles(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """(M,) angles, rad in [0, pi], between the rotations of two (M, 4) quaternion curves."""
     w = np.sum(qa * qb, axis=1)  # scalar part of qa^-1 qb
-    v = qa[:, :1] * qb[:, 1:] - qb[:, :1] * qa[:, 1:] - np.cross(qa[:, 1:], qb[:, 1:])
-    return 2.0 * np.arctan2(np.linalg.norm(v, axis=1), np.abs(w))  # precise near 0
+    a, b = qa[:, 1:], qb[:, 1:]
+    cross = np.column_stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ]
+    )
+    v = qa[:, :1] * b - qb[:, :1] * a - cross
+    return 2.0 * np.arctan2(np.sqrt(np.sum(v * v, axis=1)), np.abs(w))  # precise near 0
 
 
 def curve_distance(a: Segment, b: Segment) -> float:
@@ -249,7 +265,7 @@ def curve_distance(a: Segment, b: Segment) -> float:
     rms = lambda x, y: float(np.sqrt(np.mean(np.sum((x - y) ** 2, axis=1))))  # noqa: E731
     return (
         rms(al.pos, b.pos) / (radius + POS_FLOOR_M)
-        + ORI_WEIGHT * float(np.sqrt(np.mean(_geodesic_angles(al.ori, b.ori) ** 2)))
+        + ORI_WEIGHT * float(np.sqrt(np.mean(_geodesic_angles(al.quats, b.quats) ** 2)))
         + FORCE_WEIGHT * rms(al.force, b.force) / (rms(b.force, 0.0 * b.force) + FORCE_FLOOR_N)
         + DURATION_WEIGHT * float(ratio)
     )
@@ -272,6 +288,9 @@ class Primitive:
     instance_skills: list[str]
     value: float = 0.5
     updates: int = 0
+    # mean() of the instances as they were: keyed by the list's identity and length, since
+    # instances are only appended (add) or the list is replaced (split)
+    _mean: tuple[tuple[int, int], Segment] | None = field(default=None, repr=False, compare=False)
 
     @property
     def skills(self) -> dict[str, int]:
@@ -287,6 +306,13 @@ class Primitive:
 
     def mean(self) -> Segment:
         """The canonical trajectory: the mean of the aligned instances."""
+        inst = self.instances
+        key = (id(inst), len(inst))
+        if self._mean is None or self._mean[0] != key:
+            self._mean = (key, self._compute_mean())
+        return self._mean[1]
+
+    def _compute_mean(self) -> Segment:
         inst = self.instances
         return Segment(
             pos=np.mean([s.pos for s in inst], axis=0),
