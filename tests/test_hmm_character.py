@@ -44,7 +44,9 @@ def test_own_score_equals_hmmlearn_score():
 def test_isolated_instances_are_recognized():
     rng = np.random.default_rng(2)
     shapes = {"a": [-2.0, 2.0], "b": [2.0, -2.0], "c": [0.0, 3.0, 0.0]}
-    models = [fit_character(k, [_instance(rng, v, 45) for _ in range(5)]) for k, v in shapes.items()]
+    models = [
+        fit_character(k, [_instance(rng, v, 45) for _ in range(5)]) for k, v in shapes.items()
+    ]
     hits = 0
     for k, v in shapes.items():
         for _ in range(10):

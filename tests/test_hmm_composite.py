@@ -45,8 +45,14 @@ def fitted() -> tuple[dict[str, CharacterHMM], CharacterHMM, WordModel]:
     }
     rest_x = _part(rng, REST, 200)
     rest = CharacterHMM(
-        REST, np.ones(1), np.ones((1, 1)), rest_x.mean(0, keepdims=True),
-        rest_x.var(0, keepdims=True), 1.0, 0.0, 200,
+        REST,
+        np.ones(1),
+        np.ones((1, 1)),
+        rest_x.mean(0, keepdims=True),
+        rest_x.var(0, keepdims=True),
+        1.0,
+        0.0,
+        200,
     )
     word = WordModel()
     for _ in range(3):
@@ -86,3 +92,21 @@ def test_composite_rows_are_distributions(fitted):
     np.testing.assert_allclose(c.trans.sum(axis=1), 1.0, atol=1e-12)
     np.testing.assert_allclose(np.exp(c.log_start).sum(), 1.0, atol=1e-12)
     assert np.all(c.log_end <= 0.0)
+
+
+def test_forward_keeps_a_state_far_behind_the_best_one():
+    """Two states that never meet: the observations first favour one by far more than 745 nats
+    (where exp underflows), then the other; the likelihood must follow hmmlearn's."""
+    from learning.hmm.character import as_hmmlearn
+
+    means = np.array([[0.0], [30.0]])
+    var = np.ones((2, 1))
+    x = np.concatenate([np.zeros((10, 1)), np.full((40, 1), 30.0)])
+    ref = as_hmmlearn(np.array([0.5, 0.5]), np.eye(2), means, var)
+    from learning.hmm.character import log_gaussian
+
+    f = ForwardFilter(np.log([0.5, 0.5]), np.eye(2))
+    for row in log_gaussian(x, means, var):
+        f.step(row)
+    expected = ref.score(x)
+    assert abs(f.log_likelihood() - expected) <= 1e-9 * abs(expected)

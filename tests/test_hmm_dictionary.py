@@ -37,12 +37,17 @@ def test_word_model_scores_its_own_sequences_higher():
     s1, s2 = _runs(["a", REST, "b", "c"]), _runs(["a", REST, "b", "d", "d"])
     assert k1.log_score(s1) > k2.log_score(s1) + 2.0
     assert k2.log_score(s2) > k1.log_score(s2) + 2.0
-    p = k1.probabilities(k1.after["b"], ["a", "b", "c", REST])
-    assert p["c"] == pytest.approx((3 + 0.1) / (3 + 0.4))
+    p = k1.probabilities(k1.after["b"], ["a", "b", "c", "d", REST])
+    assert sum(p.values()) == pytest.approx(1.0)
+    # 3 b -> c of 3, backed off to the skill's frequencies: c ran 3 times in 12 runs
+    assert p["c"] == pytest.approx((3 + (3 + 1 / 5) / (12 + 1)) / (3 + 1))
+    assert p["d"] < p["a"] / 10  # never used by k1: far below a symbol k1 uses
 
 
 def test_duration_model_prefers_seen_lengths():
     w = WordModel()
     for n in (40, 44, 48):
         w.add([Run("wind", 0, n)])
-    assert w.log_score([Run("wind", 0, 44)]) > w.log_score([Run("wind", 0, 88)]) + 3.0  # 2.8 sd of log duration
+    assert (
+        w.log_score([Run("wind", 0, 44)]) > w.log_score([Run("wind", 0, 88)]) + 3.0
+    )  # 2.8 sd of log duration

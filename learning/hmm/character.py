@@ -31,6 +31,7 @@ MIN_VAR = 1e-2  # variance floor of the standardized features (their total varia
 FIT_ITER = 25  # Baum-Welch iterations
 FIT_TOL = 1e-3  # convergence on log-likelihood
 SEED = 0
+LOG_LENGTH_FLOOR = 0.15  # std of log length for a primitive seen once or always alike
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,8 @@ class CharacterHMM:
         exit_prob: per-observation probability of leaving the last state.
         bic: BIC of the chosen size on the training data.
         n_obs: observations it was trained on.
+        log_length: (mean, std) of the log instance length in observations (std floored at
+            `LOG_LENGTH_FLOOR`), the duration model of isolated recognition.
     """
 
     name: str
@@ -56,6 +59,7 @@ class CharacterHMM:
     exit_prob: float
     bic: float
     n_obs: int
+    log_length: tuple[float, float] = (0.0, 1.0)
 
     @property
     def n_states(self) -> int:
@@ -68,6 +72,12 @@ class CharacterHMM:
     def log_emission(self, x: np.ndarray) -> np.ndarray:
         """(T, S) log densities of observations (T, F) under each state."""
         return log_gaussian(x, self.means, self.variances)
+
+    def log_length_density(self, n: int) -> float:
+        """log density of an instance lasting n observations (log-normal)."""
+        mu, sd = self.log_length
+        z = (np.log(max(n, 1)) - mu) / sd
+        return float(-0.5 * z * z - np.log(sd * np.sqrt(2 * np.pi)))
 
     def score(self, x: np.ndarray) -> float:
         """log P(x | model) of one isolated instance (T, F), ending in any state."""
@@ -149,6 +159,14 @@ def _fit_size(seqs: Sequence[np.ndarray], n: int) -> tuple[GaussianHMM, float]:
             m.fit(x, lengths)
     finally:
         log.setLevel(level)
+    fitted = np.asarray(m.transmat_).copy()
+    if not (np.all(np.isfinite(fitted)) and np.all(np.isfinite(m.means_))):
+        # EM broke down (a state lost all its mass on near-constant data): keep the start
+        m.transmat_, m.means_, m.covars_ = trans, means, variances
+    else:
+        empty = fitted.sum(axis=1) <= 0.0  # a state EM never visited keeps its initial row
+        fitted[empty] = trans[empty]
+        m.transmat_ = fitted
     loglik = float(m.score(x, lengths))
     f = x.shape[1]
     free = (n - 1) + 2 * n * f  # n - 1 free transitions (the last row is fixed), means, variances
@@ -165,7 +183,8 @@ def fit_character(name: str, sequences: Sequence[np.ndarray]) -> CharacterHMM:
     Raises:
         HMMError: no instance, or an instance shorter than 2 observations.
     """
-    seqs = [np.asarray(s, dtype=np.float64) for s in sequences][-MAX_INSTANCES:]
+    every = [np.asarray(s, dtype=np.float64) for s in sequences]
+    seqs = every[-MAX_INSTANCES:]
     if not seqs or min(len(s) for s in seqs) < 2:
         raise HMMError(
             f"primitive {name}: need instances of >= 2 observations, got lengths "
@@ -184,6 +203,7 @@ def fit_character(name: str, sequences: Sequence[np.ndarray]) -> CharacterHMM:
     last = n - 1
     in_last = [float(np.sum(m.predict(s) == last)) for s in seqs]
     exit_prob = 1.0 / max(float(np.mean(in_last)), 1.0)
+    log_len = np.log([len(s) for s in every])
     return CharacterHMM(
         name=name,
         startprob=np.asarray(m.startprob_, dtype=np.float64),
@@ -193,10 +213,11 @@ def fit_character(name: str, sequences: Sequence[np.ndarray]) -> CharacterHMM:
         exit_prob=exit_prob,
         bic=float(bic),
         n_obs=int(sum(len(s) for s in seqs)),
+        log_length=(float(log_len.mean()), max(float(log_len.std()), LOG_LENGTH_FLOOR)),
     )
 
 
 def recognize_isolated(models: Sequence[CharacterHMM], x: np.ndarray) -> list[tuple[str, float]]:
-    """(name, log-likelihood per observation) of every model for one instance, best first."""
-    scores = [(m.name, m.score(x) / max(len(x), 1)) for m in models]
+    """(name, log P(x | model) + log P(length | model)) for one instance (T, F), best first."""
+    scores = [(m.name, m.score(x) + m.log_length_density(len(x))) for m in models]
     return sorted(scores, key=lambda s: -s[1])

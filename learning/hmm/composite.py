@@ -5,8 +5,9 @@ word model's vocabulary p's left-to-right chain and a rest state after p. Transi
 
 - start: P(first run = REST) to the opening rest, P(first run = p) to p's first state;
 - inside p: p's fitted transitions; p's last state leaves with p's `exit_prob`, split by the
-  word model's `after[p]` between the first states of the next primitives and p's rest;
-- a rest after c stays with 1 - 1 / (mean rest length) and leaves to the first states of the
+  word model's `after[p]` between the first states of the next primitives and p's rest (its
+  `END` share is the last state's end probability);
+- a rest after c stays with 1 - 1 / (mean rest length of all skills) and leaves to the first states of the
   primitives with the word model's `after_rest[c]` (its `END` share is the end probability
   `log_end`, applied when a finished recording is scored; it is not a transition).
 
@@ -25,7 +26,7 @@ from learning.hmm.character import CharacterHMM, as_hmmlearn, log_gaussian
 from learning.hmm.exceptions import HMMError
 from learning.hmm.words import END, REST, START, Run, WordModel
 
-END_WHILE_MOVING = 1e-3  # end probability of a recording that stops inside a primitive
+END_WHILE_MOVING = 1e-3  # end probability of a recording that stops before a primitive's last state
 
 
 @dataclass(frozen=True)
@@ -97,8 +98,13 @@ def build_composite(
     rest: CharacterHMM,
     *,
     vocabulary: list[str] | None = None,
+    rest_length: float | None = None,
 ) -> CompositeHMM:
     """Join the characters of `vocabulary` (default: the word model's, where fitted).
+
+    `rest_length` (observations; default the word model's mean rest length) sets the rest
+    states' self-loop; the model passes the pooled one, so that no skill pays more than another
+    for stretches that only the rest state explains.
 
     Raises:
         HMMError: the rest model has more than one state, or no primitive is left.
@@ -132,11 +138,14 @@ def build_composite(
         c, i0 = characters[p], first[p]
         trans[i0 : i0 + c.n_states, i0 : i0 + c.n_states] = c.transmat
         trans[last[p], last[p]] = 1.0 - c.exit_prob
-        nxt = word.probabilities(word.after[p], [*vocab, REST])
+        nxt = word.probabilities(word.after[p], [*vocab, REST, END])
+        log_end[last[p]] = np.log(nxt[END])
+        go = 1.0 - nxt[END]
         for x, q in nxt.items():
-            trans[last[p], rest_of[p] if x == REST else first[x]] += c.exit_prob * q
+            if x != END:
+                trans[last[p], rest_of[p] if x == REST else first[x]] += c.exit_prob * q / go
     for ctx, i in rest_of.items():
-        leave = 1.0 / max(word.mean_length(REST), 1.0)
+        leave = 1.0 / max(word.mean_length(REST) if rest_length is None else rest_length, 1.0)
         nxt = word.probabilities(word.after_rest[ctx], [*vocab, END])
         log_end[i] = np.log(nxt[END])
         moving = 1.0 - nxt[END]

@@ -13,7 +13,8 @@ acceleration and jerk (backward differences):
 - `log_torsion`: log1p(|tau| / KAPPA_SCALE), tau = (v x a) . j / (|v x a|^2 + C0), 1/m;
 - `log_force`: log1p(|f|), f the low-passed tip force, N;
 - `force_rate`: asinh(d|f|/dt / FORCE_RATE_SCALE), N/s;
-- `grip`: the low-passed jaw opening;
+- `grip`: the low-passed jaw opening; `grip_rate`: asinh(its rate / GRIP_RATE_SCALE), 1/s;
+- `log_angular_speed`: log(omega + W0), omega the low-passed rotation rate of the tip, rad/s;
 - `vertical_speed`: v_z, m/s (world frame: up and down are the same in every demonstration);
 - `chain_turns`: the fraction of direction changes among the last `CHAIN_MEMORY` steps of the
   position's 26-connected chain code on a lattice of `CHAIN_CELL_M` (the causal chain-code
@@ -42,6 +43,8 @@ V0 = 0.005  # m/s, speed floor of the curvature and the log speed
 KAPPA_SCALE = 100.0  # 1/m, curvature and torsion scale (a 1 cm radius)
 C0 = (V0**3 * 10.0) ** 2  # floor of |v x a|^2 in the torsion, (m^2/s^3)^2
 FORCE_RATE_SCALE = 10.0  # N/s
+GRIP_RATE_SCALE = 0.5  # jaw opening per second
+W0 = 0.05  # rad/s, angular speed floor
 CHAIN_CELL_M = 0.002  # m, chain-code lattice cell
 CHAIN_MEMORY = 8  # chain steps in the turn fraction
 FEATURE_NAMES = (
@@ -53,12 +56,14 @@ FEATURE_NAMES = (
     "grip",
     "vertical_speed_m_per_s",
     "chain_turns",
+    "grip_rate",
+    "log_angular_speed",
 )
 N_FEATURES = len(FEATURE_NAMES)
 # Fixed standardization (typical centre and spread of each feature on the sample recordings):
 # fixed rather than refitted so that the character models stay valid as demonstrations arrive.
-FEATURE_CENTER = np.array([-4.5, 0.5, 2.4, 0.4, 0.0, 0.2, 0.0, 0.7])
-FEATURE_SCALE = np.array([1.0, 0.5, 1.6, 0.5, 0.3, 0.2, 0.01, 0.25])
+FEATURE_CENTER = np.array([-4.5, 0.5, 2.4, 0.4, 0.0, 0.2, 0.0, 0.7, 0.0, -2.2])
+FEATURE_SCALE = np.array([1.0, 0.5, 1.6, 0.5, 0.3, 0.2, 0.01, 0.25, 0.5, 1.2])
 
 
 def standardize(x: npt.ArrayLike) -> np.ndarray:
@@ -109,23 +114,41 @@ def chain_turns(pos: np.ndarray) -> np.ndarray:
     return out
 
 
+def rotation_angles(quat: np.ndarray) -> np.ndarray:
+    """(N,) angle between consecutive unit quaternions (N, 4) wxyz, rad (0 first)."""
+    q0, q1 = quat[:-1], quat[1:]
+    dot = np.abs(np.einsum("ij,ij->i", q0, q1))
+    vec = q0[:, :1] * q1[:, 1:] - q1[:, :1] * q0[:, 1:] - np.cross(q0[:, 1:], q1[:, 1:])
+    return np.concatenate([[0.0], 2.0 * np.arctan2(np.linalg.norm(vec, axis=1), dot)])
+
+
 def sample_features(
-    pos: npt.ArrayLike, force: npt.ArrayLike, grip: npt.ArrayLike, *, dt: float = SAMPLE_DT_S
+    pos: npt.ArrayLike,
+    quat: npt.ArrayLike,
+    force: npt.ArrayLike,
+    grip: npt.ArrayLike,
+    *,
+    dt: float = SAMPLE_DT_S,
 ) -> np.ndarray:
     """(N, F) causal per-sample features (module docstring) of one arm.
 
     Args:
         pos: (N, 3) tip positions, m.
+        quat: (N, 4) tip orientations, wxyz.
         force: (N, 3) tip forces, N.
         grip: (N,) jaw opening.
         dt: sample period, s.
     """
     p = np.asarray(pos, dtype=np.float64)
     f = np.asarray(force, dtype=np.float64)
+    q = np.asarray(quat, dtype=np.float64)
     g = np.asarray(grip, dtype=np.float64).reshape(-1)
     n = len(p)
-    if p.shape != (n, 3) or f.shape != (n, 3) or g.shape != (n,) or n < 1:
-        raise HMMError(f"pos {p.shape} and force {f.shape} must be (N, 3), grip {g.shape} (N,)")
+    if p.shape != (n, 3) or f.shape != (n, 3) or q.shape != (n, 4) or g.shape != (n,) or n < 1:
+        raise HMMError(
+            f"pos {p.shape} and force {f.shape} must be (N, 3), quat {q.shape} (N, 4), "
+            f"grip {g.shape} (N,)"
+        )
     a = _alpha(dt)
     pf = _lowpass(p, a, p[0])
     vf = _lowpass(_diff(pf, dt), a, np.zeros(3))
@@ -135,6 +158,8 @@ def sample_features(
     fm = np.linalg.norm(ff, axis=1)
     frf = _lowpass(_diff(fm, dt), a, np.zeros(()))
     gf = _lowpass(g, a, g[0])
+    grf = _lowpass(_diff(gf, dt), a, np.zeros(()))
+    wf = _lowpass(rotation_angles(q) / dt, a, np.zeros(()))
     speed = np.linalg.norm(vf, axis=1)
     cross = np.cross(vf, af)
     kappa = np.linalg.norm(cross, axis=1) / (speed**2 + V0**2) ** 1.5
@@ -149,6 +174,8 @@ def sample_features(
             gf,
             vf[:, 2],
             chain_turns(pf),
+            np.arcsinh(grf / GRIP_RATE_SCALE),
+            np.log(wf + W0),
         ]
     )
 
@@ -156,6 +183,7 @@ def sample_features(
 def arm_observations(
     t: npt.ArrayLike,
     pos: npt.ArrayLike,
+    quat: npt.ArrayLike,
     force: npt.ArrayLike,
     grip: npt.ArrayLike,
     *,
@@ -164,7 +192,7 @@ def arm_observations(
     """Block means of `sample_features` over `OBS_STEP` samples (an incomplete last block is
     dropped), stamped with the time (s) of each block's last sample."""
     tt = np.asarray(t, dtype=np.float64)
-    x = sample_features(pos, force, grip, dt=dt)
+    x = sample_features(pos, quat, force, grip, dt=dt)
     if tt.shape != (len(x),):
         raise HMMError(f"t {tt.shape} must have one time per sample ({len(x)})")
     m = len(x) // OBS_STEP
@@ -185,9 +213,13 @@ class CausalFeatures:
         self._last_dir: tuple[int, int, int] | None = None
         self._turn_value = 0.0
 
-    def push(self, pos: npt.ArrayLike, force: npt.ArrayLike, grip: float) -> np.ndarray | None:
-        """Take one sample (pos (3,) m, force (3,) N, jaw opening); maybe an observation (F,)."""
+    def push(
+        self, pos: npt.ArrayLike, quat: npt.ArrayLike, force: npt.ArrayLike, grip: float
+    ) -> np.ndarray | None:
+        """Take one sample (pos (3,) m, quat (4,) wxyz, force (3,) N, jaw opening); every
+        `OBS_STEP` samples returns an observation (F,)."""
         px, py, pz = (float(v) for v in np.asarray(pos).ravel())
+        qw, qx, qy, qz = (float(v) for v in np.asarray(quat).ravel())
         fx, fy, fz = (float(v) for v in np.asarray(force).ravel())
         a, b, dt = self.a, 1.0 - self.a, self.dt
         if self.n == 0:  # the filters start at the first sample, as lfilter's initial state does
@@ -197,6 +229,7 @@ class CausalFeatures:
             self.fm = math.sqrt(sum(c * c for c in self.ff))
             self.frf = 0.0
             self.gf = a * float(grip) + b * float(grip)
+            self.grf, self.wf = 0.0, 0.0
             self.vox = tuple(math.floor(c / CHAIN_CELL_M) for c in self.pf)
         else:
             pf = [a * c + b * self.pf[i] for i, c in enumerate((px, py, pz))]
@@ -208,7 +241,17 @@ class CausalFeatures:
             fm = math.sqrt(sum(c * c for c in self.ff))
             self.frf = a * ((fm - self.fm) / dt) + b * self.frf
             self.fm = fm
-            self.gf = a * float(grip) + b * self.gf
+            gf = a * float(grip) + b * self.gf
+            self.grf = a * ((gf - self.gf) / dt) + b * self.grf
+            self.gf = gf
+            pw, px0, py0, pz0 = self.q
+            dot = abs(pw * qw + px0 * qx + py0 * qy + pz0 * qz)
+            # vector part of conj(q0) q1: w0 v1 - w1 v0 - v0 x v1
+            ux = pw * qx - qw * px0 - (py0 * qz - pz0 * qy)
+            uy = pw * qy - qw * py0 - (pz0 * qx - px0 * qz)
+            uz = pw * qz - qw * pz0 - (px0 * qy - py0 * qx)
+            angle = 2.0 * math.atan2(math.sqrt(ux * ux + uy * uy + uz * uz), dot)
+            self.wf = a * (angle / dt) + b * self.wf
             vox = tuple(math.floor(c / CHAIN_CELL_M) for c in pf)
             if vox != self.vox:
                 d = tuple((u > w) - (u < w) for u, w in zip(vox, self.vox, strict=True))
@@ -216,6 +259,7 @@ class CausalFeatures:
                     self._turns.append(float(d != self._last_dir))
                     self._turn_value = sum(self._turns) / CHAIN_MEMORY
                 self._last_dir, self.vox = d, vox  # type: ignore[assignment]
+        self.q = (qw, qx, qy, qz)
         self.n += 1
         feats = self._features()
         s = self._sum
@@ -245,4 +289,6 @@ class CausalFeatures:
             self.gf,
             vz,
             self._turn_value,
+            math.asinh(self.grf / GRIP_RATE_SCALE),
+            math.log(self.wf + W0),
         )

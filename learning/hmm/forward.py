@@ -1,10 +1,12 @@
 """The forward recursion in log space, written from the fitted parameters.
 
-log alpha_t(j) = log sum_i exp(log alpha_{t-1}(i) + log A_ij) + log b_j(o_t). The sum is taken
-as m + log(exp(log alpha - m) @ A) with m the largest log alpha, which is the log-sum-exp
-(exact, and stable because every term is at most 1 before the product). hmmlearn's `score`
-reruns this over the whole prefix for every new observation; `ForwardFilter.step` costs one
-matrix-vector product per observation.
+log alpha_t(j) = log sum_i exp(log alpha_{t-1}(i) + log A_ij) + log b_j(o_t), each column's
+log-sum-exp taken about its own largest term, over the nonzero transitions only (a composite's
+transition matrix is sparse: chains, and exits to first states). A shared maximum with a dense
+matrix product would be faster but is not exact: a state reachable only from states more than
+745 nats below the best one would get probability 0, and lose the likelihood when the
+observations later favour it. hmmlearn's `score` reruns the recursion over the whole prefix
+for every new observation; `ForwardFilter.step` costs one pass over the nonzero transitions.
 """
 
 from __future__ import annotations
@@ -12,14 +14,6 @@ from __future__ import annotations
 import numpy as np
 
 from learning.hmm.exceptions import HMMError
-
-
-def _step(log_alpha: np.ndarray, trans: np.ndarray, log_b: np.ndarray) -> np.ndarray:
-    m = float(np.max(log_alpha))
-    if not np.isfinite(m):
-        raise HMMError("forward recursion: every state has zero probability")
-    with np.errstate(divide="ignore"):
-        return m + np.log(np.exp(log_alpha - m) @ trans) + log_b
 
 
 def logsumexp(x: np.ndarray) -> float:
@@ -59,6 +53,19 @@ class ForwardFilter:
             raise HMMError(
                 f"transition matrix {self.trans.shape} does not match {self.log_start.size} states"
             )
+        cols, rows = np.nonzero(self.trans.T)  # sorted by column
+        # A state nothing leads to (the opening rest) gets one -inf entry, so every column
+        # has a segment.
+        lonely = np.setdiff1d(np.arange(self.log_start.size), cols)
+        with np.errstate(divide="ignore"):
+            log_a = np.log(self.trans[rows, cols])
+        order = np.argsort(np.concatenate([cols, lonely]), kind="stable")
+        cols = np.concatenate([cols, lonely])[order]
+        rows = np.concatenate([rows, lonely])[order]
+        self._rows = rows
+        self._log_a = np.concatenate([log_a, np.full(lonely.size, -np.inf)])[order]
+        self._starts = np.flatnonzero(np.concatenate([[True], cols[1:] != cols[:-1]]))
+        self._col = cols
         self.log_alpha: np.ndarray | None = None
         self.t = 0
 
@@ -67,7 +74,14 @@ class ForwardFilter:
         if self.log_alpha is None:
             self.log_alpha = self.log_start + log_b
         else:
-            self.log_alpha = _step(self.log_alpha, self.trans, log_b)
+            vals = self.log_alpha[self._rows] + self._log_a
+            top = np.maximum.reduceat(vals, self._starts)
+            top = np.where(np.isfinite(top), top, 0.0)
+            sums = np.add.reduceat(np.exp(vals - top[self._col]), self._starts)
+            with np.errstate(divide="ignore"):
+                self.log_alpha = top + np.log(sums) + log_b
+            if not np.isfinite(np.max(self.log_alpha)):
+                raise HMMError(f"forward recursion: every state has zero probability at {self.t}")
         self.t += 1
 
     def log_likelihood(self, log_end: np.ndarray | None = None) -> float:

@@ -93,7 +93,8 @@ class HierarchicalModel:
     def observe(self, demo: Demonstration, library: Library) -> list[ModelChange]:
         """Update every level after the library learned `demo` (module docstring)."""
         obs = {
-            arm: arm_observations(demo.t, a.pos, a.force, a.grip) for arm, a in demo.arms.items()
+            arm: arm_observations(demo.t, a.pos, a.quat, a.force, a.grip)
+            for arm, a in demo.arms.items()
         }
         segs = tuple((s.source[1], s.source[2], s.source[3]) for s in library.segments(demo))
         self.demos[demo.name] = DemoRecord(demo.name, demo.skill, obs, segs)
@@ -234,14 +235,24 @@ class HierarchicalModel:
         if key not in self._cache:
             if self.rest is None:
                 raise HMMError("the model has learned no demonstration")
+            pooled = merge(w[arm] for w in self.words.values() if arm in w)
             if skill is None:
-                word = merge(w[arm] for w in self.words.values() if arm in w)
+                word = pooled
             elif skill in self.words and arm in self.words[skill]:
                 word = self.words[skill][arm]
             else:
                 raise HMMError(f"no word model for skill {skill!r} on arm {arm!r}")
-            vocab = word.vocabulary or sorted(self.characters)[:1]
-            self._cache[key] = build_composite(word, self.characters, self.rest, vocabulary=vocab)
+            # Every skill joins every character: the skills differ in how they string them
+            # (transitions, ends), so a primitive a skill never used costs a pseudo count, not
+            # an unexplainable stretch.
+            vocab = sorted(self.characters)
+            self._cache[key] = build_composite(
+                word,
+                self.characters,
+                self.rest,
+                vocabulary=vocab,
+                rest_length=pooled.mean_length(REST),
+            )
         return self._cache[key]  # type: ignore[return-value]
 
 

@@ -73,7 +73,7 @@ def decode_primitives(model: HierarchicalModel, demo: Demonstration) -> list[Pri
     spans = []
     for arm in model.arms:
         a = demo.arms[arm]
-        o = arm_observations(demo.t, a.pos, a.force, a.grip)
+        o = arm_observations(demo.t, a.pos, a.quat, a.force, a.grip)
         if len(o.t) == 0:
             continue
         c = model.composite(None, arm)
@@ -101,7 +101,9 @@ def recognize(
 ) -> Recognition:
     """Recognize a demonstration (labels are never read: only `demo.t` and `demo.arms`)."""
     rec = StreamingRecognizer(model, evidence_weight=evidence_weight)
-    obs = {a: arm_observations(demo.t, x.pos, x.force, x.grip) for a, x in demo.arms.items()}
+    obs = {
+        a: arm_observations(demo.t, x.pos, x.quat, x.force, x.grip) for a, x in demo.arms.items()
+    }
     n = min(len(obs[a].t) for a in rec.arms)
     dens = {a: model.table.log_densities(obs[a].x[:n]) for a in rec.arms}
     names = rec.skills

@@ -40,7 +40,13 @@ def model_path(library: str | os.PathLike[str]) -> Path:
 
 
 def _char_meta(c: CharacterHMM) -> dict[str, Any]:
-    return {"name": c.name, "exit_prob": c.exit_prob, "bic": c.bic, "n_obs": c.n_obs}
+    return {
+        "name": c.name,
+        "exit_prob": c.exit_prob,
+        "bic": c.bic,
+        "n_obs": c.n_obs,
+        "log_length": list(c.log_length),
+    }
 
 
 def _char(meta: dict[str, Any], arrays: Any, prefix: str) -> CharacterHMM:
@@ -50,6 +56,7 @@ def _char(meta: dict[str, Any], arrays: Any, prefix: str) -> CharacterHMM:
         exit_prob=float(meta["exit_prob"]),
         bic=float(meta["bic"]),
         n_obs=int(meta["n_obs"]),
+        log_length=(float(meta["log_length"][0]), float(meta["log_length"][1])),
     )
 
 

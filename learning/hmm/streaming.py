@@ -27,16 +27,17 @@ from learning.hmm.forward import ForwardFilter
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.words import REST
 
-EVIDENCE_WEIGHT = 0.1  # per observation: about one independent observation in ten (200 ms)
+EVIDENCE_WEIGHT = 1.0
 UNAMBIGUOUS_P = 0.95  # the best skill's posterior at which the match is unambiguous
 MIN_TOKEN_OBS = 5  # observations a primitive must lead the pooled filter to count as recognized
 
 
 @dataclass(frozen=True)
 class ArmSample:
-    """One arm's sample: pos (3,) m, force (3,) N, grip jaw opening."""
+    """One arm's sample: pos (3,) m, quat (4,) wxyz, force (3,) N, grip jaw opening."""
 
     pos: npt.ArrayLike
+    quat: npt.ArrayLike
     force: npt.ArrayLike
     grip: float
 
@@ -74,7 +75,7 @@ class StreamingRecognizer:
         obs = {}
         for arm in self.arms:
             s = samples[arm]
-            o = self.features[arm].push(s.pos, s.force, s.grip)
+            o = self.features[arm].push(s.pos, s.quat, s.force, s.grip)
             if o is not None:
                 obs[arm] = o
         if not obs:

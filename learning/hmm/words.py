@@ -4,14 +4,19 @@ One arm of one demonstration is a sequence of runs: a primitive (its symbol) or 
 still between primitives). A word model counts, over the demonstrations of one skill:
 
 - `start[x]`: the first run, x a primitive or `REST`;
-- `after[p][x]`: what follows primitive p, x a primitive (directly) or `REST`;
+- `after[p][x]`: what follows primitive p, x a primitive (directly), `REST` or `END` (the
+  recording ends in p: the library keeps holds as primitives, so most sequences end so);
 - `after_rest[p][x]`: what follows the rest after p (p = `START` for a rest that opens the arm's
   sequence), x a primitive or `END`;
 - durations: each primitive's and each rest's lengths in observations (log-normal).
 
-Probabilities are the counts plus `PSEUDO_COUNT` for every symbol of the vocabulary, normalized
-(so an unseen transition stays possible, which a new or badly decoded sequence needs). Updating
-after a demonstration is adding its counts.
+Probabilities back off to the skill's own symbol frequencies (interpolated Dirichlet smoothing):
+P(x | ctx) = (c(ctx, x) + BETA u(x)) / (c(ctx) + BETA), u(x) = (n(x) + GAMMA / |targets|) /
+(N + GAMMA), n(x) the runs of x in the skill (of `END`: its sequences). An unseen transition stays
+possible (a new or badly decoded sequence needs it), and it is cheaper towards a primitive the
+skill uses than towards one it never used; plain add-k smoothing would make a skill that never
+used p the best explanation of anything after p. Updating after a demonstration is adding its
+counts.
 """
 
 from __future__ import annotations
@@ -25,7 +30,8 @@ import numpy as np
 REST = "-"  # an arm at rest between primitives
 START = "^"  # context of a rest before the first primitive
 END = "$"
-PSEUDO_COUNT = 0.1  # added to every transition count
+BETA = 1.0  # weight of the skill's symbol frequencies in a context's transitions
+GAMMA = 1.0  # weight of the uniform distribution in the symbol frequencies
 LOG_DURATION_FLOOR = 0.25  # std of log duration for a symbol seen once or always alike
 
 
@@ -79,14 +85,16 @@ class WordModel:
         if after_rest:
             self.after_rest[prev][END] += 1
         else:
-            self.after[prev][REST] += 1  # the recording ends on a moving arm: close with a rest
-            self.after_rest[prev][END] += 1
+            self.after[prev][END] += 1
 
     def probabilities(self, counts: Counter[str], targets: Iterable[str]) -> dict[str, float]:
         """Smoothed distribution of `counts` over `targets`."""
         t = list(targets)
-        total = sum(counts[x] for x in t) + PSEUDO_COUNT * len(t)
-        return {x: (counts[x] + PSEUDO_COUNT) / total for x in t}
+        n = {x: self.sequences if x == END else len(self.durations.get(x, ())) for x in t}
+        total_n = sum(n.values())
+        uni = {x: (n[x] + GAMMA / len(t)) / (total_n + GAMMA) for x in t}
+        total = sum(counts[x] for x in t) + BETA
+        return {x: (counts[x] + BETA * uni[x]) / total for x in t}
 
     def duration(self, symbol: str) -> tuple[float, float]:
         """(mean, std) of log duration in observations (std floored)."""
@@ -116,17 +124,19 @@ class WordModel:
             out += -0.5 * z * z - np.log(sd * np.sqrt(2 * np.pi))
             if r.symbol == REST:
                 if not after_rest:
-                    out += np.log(self.probabilities(self.after[prev], [*vocab, REST])[REST])
+                    out += np.log(self.probabilities(self.after[prev], [*vocab, REST, END])[REST])
                 after_rest = True
                 continue
             if after_rest:
                 p = self.probabilities(self.after_rest[prev], [*vocab, END])[r.symbol]
             else:
-                p = self.probabilities(self.after[prev], [*vocab, REST])[r.symbol]
+                p = self.probabilities(self.after[prev], [*vocab, REST, END])[r.symbol]
             out += np.log(p)
             prev, after_rest = r.symbol, False
-        if complete:
+        if complete and after_rest:
             out += np.log(self.probabilities(self.after_rest[prev], [*vocab, END])[END])
+        elif complete:
+            out += np.log(self.probabilities(self.after[prev], [*vocab, REST, END])[END])
         return float(out)
 
 

@@ -1,0 +1,145 @@
+"""Time per 500 Hz sample of the streaming recognizer, beside hmmlearn rescoring the prefix.
+
+The model is the full one: loaded from `--library LIB` (its `LIB.hmm.npz`), or learned here
+from the first `--train` demonstrations per task of `--demos`. One held-out recording (default
+the last knot2 of `--demos`) is streamed sample by sample through `StreamingRecognizer.push`
+(features, emissions, every skill and arm filter, the pooled primitive filters, the dictionary
+token tracker). The baseline, in the same run, is what hmmlearn offers for on-line use: at every
+new observation, `GaussianHMM.score` of the whole prefix on every composite the recognizer
+filters, over the first `--baseline-s` seconds (it grows with the prefix; its cost at the end of
+that stretch is printed too). Both give the same log-likelihoods (the largest relative
+difference is printed). Target: under 0.2 ms per sample.
+
+Usage: python bench/online.py [--library LIB | --demos /work/corpus --train 8] [--file F]
+       [--baseline-s 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from learning.hmm import store
+from learning.hmm.features import OBS_STEP, SAMPLE_DT_S, arm_observations
+from learning.hmm.model import HierarchicalModel
+from learning.hmm.streaming import ArmSample, StreamingRecognizer
+from learning.library import Library
+from ui.learn_command import demonstration
+
+TASKS = ("handover", "handover_back", "knot1", "knot2")
+TARGET_MS = 0.2  # ms per sample
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--library", type=Path, help="library whose model to load")
+    parser.add_argument("--demos", type=Path, default=Path("/work/corpus"))
+    parser.add_argument("--train", type=int, default=8, help="training demos per task")
+    parser.add_argument("--file", type=Path, help="recording to stream")
+    parser.add_argument("--baseline-s", type=float, default=10.0)
+    args = parser.parse_args()
+    if args.library:
+        model = store.load(store.model_path(args.library))
+    else:
+        lib, model = Library(), HierarchicalModel()
+        for i in range(args.train):
+            for k in TASKS:
+                model.learn(demonstration(sorted(args.demos.glob(f"{k}_seed*.mcap"))[i]), lib)
+    path = args.file or sorted(args.demos.glob("knot2_seed*.mcap"))[-1]
+    demo = demonstration(path)
+    rec = StreamingRecognizer(model)
+    n_states = sum(c.n_states for c in rec.composites.values()) + sum(
+        c.n_states for c in rec.pooled.values()
+    )
+    print(
+        f"model: {len(model.characters)} characters, {len(model.skills)} skills, "
+        f"{len(rec.filters) + len(rec.pooled_filters)} filters, {n_states} states in all; "
+        f"streaming {path.name} ({len(demo.t)} samples)"
+    )
+    arms = rec.arms
+    samples = [
+        {
+            a: ArmSample(
+                demo.arms[a].pos[i],
+                demo.arms[a].quat[i],
+                demo.arms[a].force[i],
+                float(demo.arms[a].grip[i]),
+            )
+            for a in arms
+        }
+        for i in range(len(demo.t))
+    ]
+    step_times = []
+    t0 = time.perf_counter()
+    for s in samples:
+        a = time.perf_counter()
+        rec.push(s)
+        step_times.append(time.perf_counter() - a)
+    ours_s = time.perf_counter() - t0
+    ours_ms = 1e3 * ours_s / len(samples)
+    worst_ms = 1e3 * max(step_times)
+    p99_ms = 1e3 * float(np.percentile(step_times, 99))
+
+    # Baseline: hmmlearn rescoring the prefix at every observation, same composites.
+    obs = {
+        a: arm_observations(
+            demo.t, *(getattr(demo.arms[a], f) for f in ("pos", "quat", "force", "grip"))
+        ).x
+        for a in arms
+    }
+    models = {key: c.to_hmmlearn(model.table) for key, c in rec.composites.items()}
+    models.update({(None, a): c.to_hmmlearn(model.table) for a, c in rec.pooled.items()})
+    n_obs = min(int(args.baseline_s / (OBS_STEP * SAMPLE_DT_S)), *(len(x) for x in obs.values()))
+    t0 = time.perf_counter()
+    last = 0.0
+    for k in range(1, n_obs + 1):
+        a = time.perf_counter()
+        for (_, arm), m in models.items():
+            m.score(obs[arm][:k])
+        last = time.perf_counter() - a
+    base_s = time.perf_counter() - t0
+    base_ms = 1e3 * base_s / (n_obs * OBS_STEP)
+    base_end_ms = 1e3 * last / OBS_STEP
+
+    # Same numbers: our filters after the whole recording against one hmmlearn score.
+    worst_rel = 0.0
+    for key, f in rec.filters.items():
+        x = obs[key[1]][: f.t]
+        ref = models[key].score(x)
+        worst_rel = max(worst_rel, abs(f.log_likelihood() - ref) / abs(ref))
+    print(
+        f"streaming: {ours_ms:.4f} ms per sample on average (p99 {p99_ms:.3f} ms, worst "
+        f"{worst_ms:.3f} ms: the samples that complete an observation), target {TARGET_MS} ms"
+    )
+    print(
+        f"hmmlearn rescoring the prefix: {base_ms:.4f} ms per sample over the first "
+        f"{args.baseline_s:g} s ({n_obs} observations), {base_end_ms:.3f} ms per sample at "
+        f"its end; {base_ms / ours_ms:.1f}x ours"
+    )
+    print(f"largest relative difference of the log-likelihoods: {worst_rel:.2e}")
+    print(
+        json.dumps(
+            {
+                "ours_ms_per_sample": round(ours_ms, 4),
+                "ours_p99_ms_per_sample": round(p99_ms, 4),
+                "ours_worst_ms_per_sample": round(worst_ms, 3),
+                "hmmlearn_prefix_ms_per_sample": round(base_ms, 4),
+                "hmmlearn_prefix_end_ms_per_sample": round(base_end_ms, 4),
+                "baseline_span_s": args.baseline_s,
+                "speedup_x": round(base_ms / ours_ms, 1),
+                "loglik_max_rel_diff": float(f"{worst_rel:.2e}"),
+                "target_ms_per_sample": TARGET_MS,
+                "characters": len(model.characters),
+                "states_total": n_states,
+                "samples": len(samples),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,241 @@
+"""Recognition bars of issue 6 on held-out scripted demonstrations (labels hidden from the code).
+
+Learns one in-memory primitive library and hierarchical model from the first `--train`
+demonstrations of every task (interleaved by seed, each stripped of its labels), then
+recognizes each of the next `--test` per task (`learning.hmm.recognize.recognize`, also
+stripped). The scripted labels of the unstripped recordings are read here, for evaluation only.
+
+- primitive accuracy (library): the held-out demo's own segments matched by the library
+  (`Library.segments`, nearest primitive within its threshold, as `bench/discovery.py` does) are
+  the reference; a segment is right when the decoded primitive covering most of it on its arm
+  is the library's. "isolated" scores the segment's observations with every character alone.
+- primitive accuracy (phases): each primitive is mapped to the scripted phase it overlaps most
+  in the training demos; the share of held-out in-phase observations (both arms) whose decoded
+  primitive maps to the scripted phase.
+- skill first: the best skill of the full recording is its task.
+- knot1 vs knot2: the phases of both tasks have the same names; they part where knot1's wind
+  ends (1.4 turns) while knot2 keeps winding (2.1). Divergence: a knot1 demo's wind end; for a
+  knot2 demo, its wind start plus the mean wind duration of the training knot1 demos. Lag =
+  unambiguous time (`Recognition.unambiguous_at_s`) minus divergence: the bar wants
+  0 <= lag <= `LAG_BAR_S`. `first_sure` is the first time the on-line posterior reached the
+  threshold at all (it may have left it again).
+
+Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4]
+       [--tasks handover,handover_back,knot1,knot2] [--save LIB]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.hmm import store
+from learning.hmm.character import recognize_isolated
+from learning.hmm.features import arm_observations
+from learning.hmm.model import HierarchicalModel, symbol
+from learning.hmm.recognize import Recognition, recognize
+from learning.hmm.streaming import UNAMBIGUOUS_P
+from learning.library import Demonstration, Library
+from learning.library_store import save as save_library
+from ui.learn_command import demonstration
+from workcell.recording import load_recording
+
+TASKS = ("handover", "handover_back", "knot1", "knot2")
+LAG_BAR_S = 1.0  # s, "as soon as they diverge": unambiguous at most this long after
+
+
+def reference_segments(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, str]]:
+    """(arm, t0, t1, symbol) of the held-out segments the library matches (nothing learned)."""
+    out = []
+    for seg in lib.segments(demo):
+        p, d = lib.best_match(seg)
+        if p is not None and d <= lib.config.threshold_scale * p.threshold():
+            out.append((seg.source[1], seg.source[2], seg.source[3], symbol(p.id)))
+    return out
+
+
+def decoded_at(r: Recognition, arm: str, arm_spans: dict[str, list], t: np.ndarray) -> np.ndarray:
+    """(len(t),) decoded symbol at times t on one arm ("" outside every span)."""
+    out = np.full(len(t), "", dtype=object)
+    for name, t0, t1 in arm_spans[arm]:
+        out[(t > t0) & (t <= t1)] = name
+    return out
+
+
+def phase_map(model: HierarchicalModel, train: list[Path]) -> dict[str, str]:
+    """Primitive symbol -> the scripted phase it overlaps most in the training demos."""
+    overlap: dict[str, dict[str, float]] = defaultdict(lambda: defaultdict(float))
+    for path in train:
+        phases = load_recording(path).metadata.labels["phases"]  # evaluation only
+        rec = model.demos[path.name]
+        for arm, runs in model.sequences[path.name].items():
+            t = rec.obs[arm].t
+            for r in runs:
+                a, b = t[r.start], t[r.end - 1]
+                for ph in phases:
+                    ov = min(b, ph["end_s"]) - max(a, ph["start_s"])
+                    if ov > 0:
+                        overlap[r.symbol][ph["name"]] += ov
+    return {k: max(v, key=lambda n: v[n]) for k, v in overlap.items()}
+
+
+def evaluate(
+    lib: Library, model: HierarchicalModel, path: Path, phases_of: dict[str, str], knot1_wind: float
+) -> dict[str, Any]:
+    """Figures of one held-out recording."""
+    labels = load_recording(path).metadata.labels  # evaluation only
+    demo = demonstration(path)  # labels stripped
+    t0 = time.perf_counter()
+    r = recognize(model, demo)
+    wall = time.perf_counter() - t0
+    spans: dict[str, list] = defaultdict(list)
+    for p in r.primitives:
+        spans[p.arm].append((p.name, p.start_s, p.end_s))
+    ref = reference_segments(lib, demo)
+    right = right_iso = 0
+    for arm, a, b, sym in ref:
+        t = np.asarray(demo.t)[(demo.t >= a) & (demo.t <= b)]
+        got = decoded_at(r, arm, spans, t)
+        names, counts = np.unique(got, return_counts=True)
+        right += names[np.argmax(counts)] == sym
+        tr = demo.arms[arm]
+        o = arm_observations(demo.t, tr.pos, tr.quat, tr.force, tr.grip)
+        x = o.x[(o.t >= a) & (o.t <= b)]
+        if len(x) and sym in model.characters:
+            best = recognize_isolated(list(model.characters.values()), x)[0][0]
+            right_iso += best == sym
+    t = np.asarray(demo.t)
+    scripted = np.full(len(t), "", dtype=object)
+    for ph in labels["phases"]:
+        scripted[(t >= ph["start_s"]) & (t <= ph["end_s"])] = ph["name"]
+    inside = scripted != ""
+    phase_hits = phase_total = 0
+    for arm in demo.arms:
+        got = decoded_at(r, arm, spans, t)
+        mapped = np.array([phases_of.get(s, "") for s in got], dtype=object)
+        phase_hits += int(np.sum(mapped[inside] == scripted[inside]))
+        phase_total += int(np.sum(inside))
+    out: dict[str, Any] = {
+        "name": path.name,
+        "task": labels["skill"],
+        "ref_segments": len(ref),
+        "right": right,
+        "right_isolated": right_iso,
+        "phase_hits": phase_hits,
+        "phase_total": phase_total,
+        "best": r.skills[0][0],
+        "best_p": r.skills[0][1],
+        "unambiguous_at_s": r.unambiguous_at_s,
+        "wall_s": wall,
+        "duration_s": float(t[-1] - t[0]),
+    }
+    if labels["skill"] in ("knot1", "knot2"):
+        wind = next(ph for ph in labels["phases"] if ph["name"] == "wind")
+        div = wind["end_s"] if labels["skill"] == "knot1" else wind["start_s"] + knot1_wind
+        col = r.skill_names.index(labels["skill"])
+        sure = np.flatnonzero(r.trace[:, col] >= UNAMBIGUOUS_P)
+        out.update(
+            divergence_s=div,
+            first_sure_s=float(r.t[sure[0]]) if len(sure) else None,
+            lag_s=None if r.unambiguous_at_s is None else r.unambiguous_at_s - div,
+        )
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--demos", type=Path, default=Path("/work/corpus"))
+    parser.add_argument("--train", type=int, default=8, help="training demos per task")
+    parser.add_argument("--test", type=int, default=4, help="held-out demos per task")
+    parser.add_argument("--tasks", default=",".join(TASKS))
+    parser.add_argument("--save", type=Path, help="write the library and its model here")
+    args = parser.parse_args()
+    tasks = args.tasks.split(",")
+    files = {k: sorted(args.demos.glob(f"{k}_seed*.mcap")) for k in tasks}
+    for k, fs in files.items():
+        if len(fs) < args.train + args.test:
+            raise SystemExit(f"error: {args.demos} holds {len(fs)} {k} demos, need more")
+    lib, model = Library(), HierarchicalModel()
+    train = [files[k][i] for i in range(args.train) for k in tasks]
+    t0 = time.perf_counter()
+    for path in train:
+        model.learn(demonstration(path), lib)
+    learn_s = time.perf_counter() - t0
+    print(
+        f"learned {len(train)} demos in {learn_s:.1f} s: {len(lib.primitives)} primitives, "
+        f"{len(model.characters)} character HMMs "
+        f"({np.mean([c.n_states for c in model.characters.values()]):.1f} states on average), "
+        f"{len(model.dictionary.entries())} dictionary entries"
+    )
+    if args.save:
+        save_library(lib, args.save)
+        store.save(model, store.model_path(args.save))
+    phases_of = phase_map(model, train)
+    knot1_wind = float(
+        np.mean(
+            [
+                ph["end_s"] - ph["start_s"]
+                for p in files.get("knot1", [])[: args.train]
+                for ph in load_recording(p).metadata.labels["phases"]
+                if ph["name"] == "wind"
+            ]
+        )
+    )
+    rows = []
+    for k in tasks:
+        for path in files[k][args.train : args.train + args.test]:
+            row = evaluate(lib, model, path, phases_of, knot1_wind)
+            rows.append(row)
+            knot = ""
+            if "divergence_s" in row:
+                fmt = lambda v: "never" if v is None else f"{v:.2f}"  # noqa: E731
+                knot = (
+                    f"  diverge {row['divergence_s']:.2f} s, unambiguous "
+                    f"{fmt(row['unambiguous_at_s'])} s (lag {fmt(row['lag_s'])}), first sure "
+                    f"{fmt(row['first_sure_s'])} s"
+                )
+            print(
+                f"{row['name']:28s} primitives {row['right']}/{row['ref_segments']} "
+                f"(isolated {row['right_isolated']})  phases "
+                f"{row['phase_hits'] / max(row['phase_total'], 1):.3f}  best {row['best']} "
+                f"{row['best_p']:.3f}  {row['wall_s']:.1f} s{knot}"
+            )
+    ref = sum(r["ref_segments"] for r in rows)
+    knots = [r for r in rows if "lag_s" in r]
+    lags = [r["lag_s"] for r in knots if r["lag_s"] is not None]
+    figures = {
+        "train_per_task": args.train,
+        "test_per_task": args.test,
+        "primitive_accuracy_library_pct": round(100 * sum(r["right"] for r in rows) / ref, 1),
+        "primitive_accuracy_isolated_pct": round(
+            100 * sum(r["right_isolated"] for r in rows) / ref, 1
+        ),
+        "primitive_accuracy_phases_pct": round(
+            100 * sum(r["phase_hits"] for r in rows) / sum(r["phase_total"] for r in rows), 1
+        ),
+        "skill_first_pct": round(100 * np.mean([r["best"] == r["task"] for r in rows]), 1),
+        "knot_unambiguous_not_before_pct": round(
+            100 * np.mean([r["lag_s"] is not None and r["lag_s"] >= 0 for r in knots]), 1
+        ),
+        "knot_unambiguous_within_bar_pct": round(
+            100 * np.mean([r["lag_s"] is not None and 0 <= r["lag_s"] <= LAG_BAR_S for r in knots]),
+            1,
+        ),
+        "knot_lag_median_s": round(float(np.median(lags)), 2) if lags else None,
+        "knot_never_unambiguous": sum(r["lag_s"] is None for r in knots),
+        "learn_s": round(learn_s, 1),
+        "recognize_s_per_demo_s": round(
+            sum(r["wall_s"] for r in rows) / sum(r["duration_s"] for r in rows), 3
+        ),
+    }
+    print(json.dumps(figures))
+
+
+if __name__ == "__main__":
+    main()

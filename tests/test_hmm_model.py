@@ -1,0 +1,136 @@
+"""The hierarchical model on the sample recordings: incremental updates, recognition of what
+it learned, the streaming forward recursion against hmmlearn, labels never read, and the
+model file round trip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from learning.hmm import store
+from learning.hmm.features import arm_observations
+from learning.hmm.model import HierarchicalModel
+from learning.hmm.recognize import recognize
+from learning.hmm.streaming import ArmSample, StreamingRecognizer
+from learning.library import ArmTrack, Demonstration, Library
+from ui.learn_command import demonstration
+from workcell.recording import ARMS, load_recording
+
+SAMPLES = Path(__file__).resolve().parents[1] / "recordings" / "samples"
+ORDER = ("handover_seed0001", "knot1_seed0001", "handover_back_seed0001", "handover_seed0000")
+
+
+@pytest.fixture(scope="module")
+def learned() -> tuple[Library, HierarchicalModel, dict[str, list]]:
+    lib, model = Library(), HierarchicalModel()
+    changes = {}
+    for name in ORDER:
+        changes[name] = model.learn(demonstration(SAMPLES / f"{name}.mcap"), lib)
+    return lib, model, changes
+
+
+def test_each_demonstration_updates_every_level(learned):
+    lib, model, changes = learned
+    kinds = {
+        name: [c.kind for c in ch if c.subject in model.skills] for name, ch in changes.items()
+    }
+    assert kinds["handover_seed0001"] == ["new_skill"]
+    assert kinds["knot1_seed0001"] == ["new_skill"]
+    assert kinds["handover_back_seed0001"] == ["new_skill"]
+    assert kinds["handover_seed0000"][0] in ("new_entry", "known")
+    assert model.skills == ["handover", "handover_back", "knot1"]
+    assert sum(c for *_, c in model.dictionary.entries()) == len(ORDER)
+    # every primitive of the library with an instance from these demos has its character
+    assert {f"p{pid}" for pid in lib.primitives} == set(model.characters)
+    # characters whose instances did not change were not refitted by the last demonstration
+    refit = {c.subject for c in changes["handover_seed0000"] if c.kind in ("fit", "refit")}
+    assert refit and len(refit) < len(model.characters)
+
+
+def test_learned_demonstrations_are_recognized_as_their_skill(learned):
+    _, model, _ = learned
+    for name in ORDER:
+        r = recognize(model, demonstration(SAMPLES / f"{name}.mcap"))
+        assert r.skills[0][0] == name.rsplit("_seed", 1)[0], (name, r.skills)
+        assert r.skills[0][1] > 0.9
+        assert abs(sum(q for _, q in r.skills) - 1.0) < 1e-9
+        starts = [p.start_s for p in r.primitives]
+        assert starts == sorted(starts) and all(p.end_s > p.start_s for p in r.primitives)
+
+
+def test_streaming_forward_equals_hmmlearn_on_the_same_prefix(learned):
+    _, model, _ = learned
+    demo = demonstration(SAMPLES / "knot1_seed0001.mcap")
+    rec = StreamingRecognizer(model)
+    n = 600  # samples: 60 observations
+    for i in range(n):
+        rec.push(
+            {
+                a: ArmSample(tr.pos[i], tr.quat[i], tr.force[i], float(tr.grip[i]))
+                for a, tr in demo.arms.items()
+            }
+        )
+    assert rec.t_obs == n // 10
+    for (skill, arm), f in rec.filters.items():
+        tr = demo.arms[arm]
+        o = arm_observations(demo.t[:n], tr.pos[:n], tr.quat[:n], tr.force[:n], tr.grip[:n])
+        ref = model.composite(skill, arm).to_hmmlearn(model.table).score(o.x)
+        assert abs(f.log_likelihood() - ref) <= 1e-9 * abs(ref), (skill, arm)
+    post = rec.skill_posterior()
+    assert abs(sum(post.values()) - 1.0) < 1e-12
+    assert abs(sum(rec.primitive_posterior("left").values()) - 1.0) < 1e-9
+
+
+def _with_labels(path: Path) -> Demonstration:
+    """The demonstration built from the recording as stored, scripted labels included."""
+    rec = load_recording(path)
+    assert rec.metadata.labels["phases"]  # the labels are there to be ignored
+    s = rec.samples
+    assert s is not None
+    arms = {
+        a: ArmTrack(
+            *(np.asarray(s.field(f"{a}/{f}")) for f in ("tip_pos", "tip_quat", "force", "grip"))
+        )
+        for a in ARMS
+    }
+    return Demonstration(path.name, rec.metadata.task, np.asarray(s.t), arms)
+
+
+def test_recognition_does_not_depend_on_the_labels(learned):
+    _, model, _ = learned
+    path = SAMPLES / "knot2_seed0002.mcap"
+    stripped = recognize(model, demonstration(path)).to_json()
+    labelled = recognize(model, _with_labels(path)).to_json()
+    assert stripped == labelled
+
+
+def test_model_file_round_trip_loses_nothing(learned, tmp_path):
+    lib, model, _ = learned
+    path = store.model_path(tmp_path / "lib.json")
+    assert path.name == "lib.hmm.npz"
+    store.save(model, path)
+    back = store.load(path)
+    assert list(back.demos) == list(model.demos)
+    assert back.sequences == model.sequences and back.fitted_on == model.fitted_on
+    assert back.log == model.log
+    assert back.dictionary.entries() == model.dictionary.entries()
+    for name, c in model.characters.items():
+        b = back.characters[name]
+        assert b.log_length == c.log_length and b.exit_prob == c.exit_prob
+        for k in ("startprob", "transmat", "means", "variances"):
+            np.testing.assert_array_equal(getattr(b, k), getattr(c, k))
+    demo = demonstration(SAMPLES / "handover_seed0001.mcap")
+    assert recognize(back, demo).to_json() == recognize(model, demo).to_json()
+    # a newer version is refused with a message naming it
+    import json
+
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays["meta"]))
+    meta["version"] = store.VERSION + 1
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(tmp_path / "newer.npz", **arrays)
+    with pytest.raises(store.ModelFormatError, match="newer"):
+        store.load(tmp_path / "newer.npz")
