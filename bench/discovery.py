@@ -7,7 +7,9 @@ seed 1, ...), each stripped of its labels (`ui.learn_command.demonstration`). Ea
 without changing it: its segments (`Library.segments`) are matched with the rule of
 `Library.learn` (nearest primitive, distance at most its adaptive threshold) but nothing is
 added, so a held-out segment is "known" only if it matches a primitive learned from training.
-The scripted phase labels of the unstripped recording are read for evaluation only:
+The scripted labels of the unstripped recording are read for evaluation only: its steps (the
+motions a scripted phase is made of, `ctx.step`; a phase without steps is one) where it has
+them, else its phases (`workcell.demo.scripted_primitives`); "phase" below means either:
 
 - phase matched: some learned primitive's matched segments (union over both arms) overlap the
   scripted phase for more than half of the phase's duration;
@@ -40,7 +42,7 @@ import numpy as np
 
 from learning.library import Demonstration, Library
 from ui.learn_command import demonstration
-from workcell.demo import run_demos
+from workcell.demo import run_demos, scripted_primitives
 from workcell.recording import load_recording
 
 PAUSE_ID = -1  # scripted id of every sample between phases
@@ -90,7 +92,7 @@ def clip(intervals: list[tuple[float, float]], lo: float, hi: float) -> list[tup
 
 def evaluate(lib: Library, path: Path) -> dict[str, Any]:
     """Figures of one held-out recording."""
-    phases = load_recording(path).metadata.labels["phases"]  # evaluation only
+    phases = scripted_primitives(load_recording(path).metadata.labels)  # evaluation only
     demo = demonstration(path)  # labels stripped
     t = np.asarray(demo.t)
     segs = decompose(lib, demo)

@@ -2,7 +2,8 @@
 
 Reads every recording in the given directories (default recordings/samples), strips the labels,
 detects primitive boundaries from both arms' tip positions, jaw openings and forces, and scores
-them against the scripted phase boundaries (every start and end) with one-to-one matching within
+them against the scripted boundaries (every start and end of the steps, or of the phases in
+recordings without steps) with one-to-one matching within
 BOUNDARY_TOLERANCE_S. The reference, in the same run, is ruptures' PELT with the RBF kernel on
 the same signals: per arm the low-passed tip speed, the jaw opening and the force magnitude,
 downsampled to REFERENCE_RATE_HZ and standardized per channel; penalty by a fixed rule stated
@@ -29,6 +30,7 @@ from scipy.signal import butter, sosfiltfilt
 
 from learning.boundary_metrics import BOUNDARY_TOLERANCE_S, BoundaryScore, score_boundaries
 from learning.segmentation import SPEED_CUTOFF_HZ, detect_boundaries
+from workcell.demo import scripted_primitives
 from workcell.recording import load_recording
 
 ARMS = ("left", "right")
@@ -37,8 +39,11 @@ REFERENCE_MIN_SIZE_S = 0.1  # s, shortest segment ruptures may return
 
 
 def true_boundaries(labels: Mapping[str, Any]) -> np.ndarray:
-    """Every phase start and end, s (evaluation only)."""
-    return np.unique([p[k] for p in labels["phases"] for k in ("start_s", "end_s")])
+    """Every scripted primitive's start and end, s (evaluation only): the steps of the phases
+    where the recording has them, else the phases."""
+    return np.unique(
+        [p[k] for p in scripted_primitives(dict(labels)) for k in ("start_s", "end_s")]
+    )
 
 
 def ours(rec) -> np.ndarray:  # noqa: ANN001 - a workcell Recording

@@ -52,6 +52,12 @@ class DemoResult:
         )
 
 
+def scripted_primitives(labels: dict[str, Any]) -> list[dict[str, Any]]:
+    """The finest scripted labels of a recording (evaluation only): its steps (`ctx.step`),
+    or its phases in recordings made before steps were recorded."""
+    return list(labels.get("steps") or labels["phases"])
+
+
 def run_demo(task: str, seed: int, out_dir: str | Path, *, vary: bool = True) -> DemoResult:
     """Perform and record one demonstration of `task`, varied by `seed` (unless not `vary`).
 
@@ -96,6 +102,7 @@ def run_demo(task: str, seed: int, out_dir: str | Path, *, vary: bool = True) ->
             labels={
                 "skill": task,
                 "phases": [label.to_dict() for label in operator.labels],
+                "steps": [label.to_dict() for label in operator.step_labels],
                 "success": metrics,
                 "events": session.events_summary(),
             }

@@ -2,7 +2,10 @@
 
 A phase is a generator function `phase(ctx)` that sets `ctx.targets` (the tip pose and gripper
 command it wants for each arm) and yields once per 1 ms tick; phases may look at the scene
-through `ctx` (like a surgeon looking at the monitor) when they plan their next move. The
+through `ctx` (like a surgeon looking at the monitor) when they plan their next move. A phase
+made of several motions with stops between them (a servo loop, a retry) names them with
+`ctx.step(name)`; the steps tile the phase and are recorded as finer labels (`step_labels`,
+"phase.step"), a phase without steps being one step. The
 operator turns the targets into stylus poses with the inverse of the teleoperation mapping, so
 scripted demonstrations reach the workcell exactly as a human's would, tremor included.
 """
@@ -55,6 +58,11 @@ class TaskContext:
     targets: dict[str, ArmTarget]
     time_scale: float = 1.0  # this phase's duration factor (speed and per-primitive jitter)
     notes: dict[str, float] = field(default_factory=dict)  # measurements phases leave behind
+    current_step: str = ""  # the step of the current phase ("" until the phase names one)
+
+    def step(self, name: str) -> None:
+        """The phase's next motion starts now: label it `name` (ground truth only)."""
+        self.current_step = name
 
     def duration(self, nominal_s: float) -> float:
         """A nominal duration, seconds, at this demonstration's and this phase's speed."""
@@ -89,6 +97,8 @@ class ScriptedOperator:
         self._phases = list(phases)
         self._rng = variation.rng("operator")
         self.labels: list[PhaseLabel] = []
+        self.step_labels: list[PhaseLabel] = []
+        self._step = ("", 0.0)  # the open step: name, start (s)
         self._tick = -1
         self._current: Iterator[None] | None = None
         self._current_name = ""
@@ -117,6 +127,18 @@ class ScriptedOperator:
 
         return read
 
+    def _note_step(self, t: float) -> None:
+        """A step named during this tick starts at its beginning (`t` is the tick's time)."""
+        if self.ctx.current_step != self._step[0]:
+            self._close_step(t)
+            self._step = (self.ctx.current_step, t)
+
+    def _close_step(self, t: float) -> None:
+        name, start = self._step
+        if t > start:
+            label = f"{self._current_name}.{name}" if name else self._current_name
+            self.step_labels.append(PhaseLabel(label, start, t))
+
     def _advance(self, t: float) -> None:
         if self.done:
             return
@@ -132,11 +154,15 @@ class ScriptedOperator:
                 self._current_start = t
                 jitter = self._rng.uniform(1 - PRIMITIVE_JITTER, 1 + PRIMITIVE_JITTER)
                 self.ctx.time_scale = jitter / self.ctx.variation.speed
+                self.ctx.current_step = ""
+                self._step = ("", t)
                 self._current = phase(self.ctx)
             try:
                 next(self._current)
+                self._note_step(t)
                 return
             except StopIteration:
+                self._close_step(t)
                 self.labels.append(PhaseLabel(self._current_name, self._current_start, t))
                 self._current = None
                 self._pause_left = int(self._rng.uniform(*PAUSE_RANGE) / TICK_S)

@@ -1,0 +1,45 @@
+"""Step labels: a phase names its motions with ctx.step; the steps tile the phase."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import pytest
+
+from workcell.tasks.operator import ScriptedOperator, TaskContext
+from workcell.tasks.variation import Variation
+from workcell.teleop import TeleopSettings
+from workcell.workcell import Workcell
+
+
+def two_steps(ctx: TaskContext) -> Iterator[None]:
+    ctx.step("reach")
+    for _ in range(100):
+        yield
+    ctx.step("close")
+    for _ in range(50):
+        yield
+
+
+def no_steps(ctx: TaskContext) -> Iterator[None]:
+    for _ in range(30):
+        yield
+
+
+def test_steps_tile_their_phase_and_a_phase_without_steps_is_one() -> None:
+    op = ScriptedOperator(
+        Workcell(), [("grasp", two_steps), ("lift", no_steps)], Variation.none(3), TeleopSettings()
+    )
+    k = 0
+    while not op.done:
+        k += 1
+        op.targets_at(k * 0.001)
+    grasp, lift = op.labels
+    names = [s.name for s in op.step_labels]
+    assert names == ["grasp.reach", "grasp.close", "lift"]
+    reach, close, lift_step = op.step_labels
+    assert reach.start_s == grasp.start_s and close.end_s == grasp.end_s
+    assert reach.end_s == close.start_s
+    assert reach.end_s - reach.start_s == pytest.approx(0.100, abs=1.5e-3)
+    assert close.end_s - close.start_s == pytest.approx(0.050, abs=1.5e-3)
+    assert (lift_step.start_s, lift_step.end_s) == (lift.start_s, lift.end_s)
