@@ -205,6 +205,23 @@ def test_nan_from_the_page_is_refused_reported_and_physics_runs_on(
     gizmo.position = good
 
 
+def test_gripper_from_keyboard_and_checkbox_closes_the_jaws(
+    app: Any, operator: tuple[Any, Any]
+) -> None:
+    page, _ = operator
+    page.mouse.click(300, 650)  # focus on the scene, not a text input
+    page.keyboard.press("g")
+    wait_for(lambda: app.loop.sources["left"].grip_closed, 5, "key G to close the left gripper")
+    sim_wait(app, 0.5)
+    assert app.loop.frame.arms["left"].grip_opening < 0.1
+    box = page.get_by_label("Left gripper closed")
+    wait_for(box.is_checked, 5, "the checkbox to show the closed gripper")
+    box.uncheck()
+    wait_for(lambda: not app.loop.sources["left"].grip_closed, 5, "the checkbox to open it")
+    sim_wait(app, 0.5)
+    assert app.loop.frame.arms["left"].grip_opening > 0.2
+
+
 def test_second_page_only_watches_until_given_control(
     app: Any, chromium: Any, operator: tuple[Any, Any]
 ) -> None:

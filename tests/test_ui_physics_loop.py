@@ -102,3 +102,41 @@ def test_scale_and_reset_are_refused_while_recording(tmp_path: Path) -> None:
         loop.stop_recording()
         loop.set_scale(float("nan"))
     assert loop.session.settings.scale == 0.25
+
+
+def test_clutch_holds_the_tip_and_scale_changes_do_not_jump(tmp_path: Path) -> None:
+    poses = Poses()
+    loop = PhysicsLoop(tmp_path, read_pose=poses)
+    home, wxyz = loop.sources["left"].pose
+    tip0 = loop.workcell.tip_pose("left")[0]
+    loop.start()
+    try:
+        loop.set_buttons("left", grip_closed=False, clutch=True)
+        poses.poses["left"] = (home + [0.04, 0.0, 0.0], wxyz)  # moved with the clutch held
+        wait_sim(loop, 0.5)
+        np.testing.assert_allclose(loop.workcell.tip_pose("left")[0], tip0, atol=3e-4)
+        loop.set_buttons("left", grip_closed=False, clutch=False)  # re-anchors here
+        loop.submit(lambda: loop.set_scale(0.2)).result(5)
+        wait_sim(loop, 0.3)
+        np.testing.assert_allclose(loop.workcell.tip_pose("left")[0], tip0, atol=3e-4)
+        poses.poses["left"] = (home + [0.04, 0.0, 0.05], wxyz)  # 5 cm up at scale 0.2: 1 cm
+        wait_sim(loop, 0.8)
+        np.testing.assert_allclose(
+            loop.workcell.tip_pose("left")[0], tip0 + [0, 0, 0.01], atol=1e-3
+        )
+        homes = loop.submit(loop.reset).result(5)
+        assert loop.workcell.time < 0.2
+        np.testing.assert_allclose(homes["left"][0], tip0, atol=1e-9)
+    finally:
+        loop.close()
+
+
+def test_closing_the_loop_saves_the_recording_in_progress(tmp_path: Path) -> None:
+    loop = PhysicsLoop(tmp_path, read_pose=Poses())
+    loop.start()
+    loop.submit(lambda: loop.start_recording("shutdown", "")).result(5)
+    wait_sim(loop, 0.5)
+    saved = loop.close()
+    assert saved is not None
+    rec = load_recording(saved.path)
+    assert not rec.recovered and rec.samples is not None and rec.duration_s > 0.3

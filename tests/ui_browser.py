@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import io
 import os
-import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -37,21 +36,49 @@ def chromium_missing_reason() -> str | None:
 
 
 @contextmanager
-def browser(*, nice: int = 0) -> Iterator[Any]:
-    """A headless chromium (playwright Browser); `nice` > 0 runs it at a lower CPU priority."""
+def browser() -> Iterator[Any]:
+    """A headless chromium (playwright Browser) for one test module."""
     from playwright.sync_api import sync_playwright
 
-    with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
-        executable = CHROMIUM
-        if nice > 0:
-            executable = Path(tmp) / "chromium-nice"
-            executable.write_text(f'#!/bin/sh\nexec nice -n {int(nice)} {CHROMIUM} "$@"\n')
-            executable.chmod(0o755)
-        b = pw.chromium.launch(executable_path=str(executable), headless=True, args=CHROMIUM_ARGS)
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
         try:
             yield b
         finally:
             b.close()
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                kids.append(int(entry.name))
+    return kids
+
+
+def renice_browser(nice: int) -> int:
+    """Lower the CPU priority of the chromium processes this process started (every thread,
+    and each process's autogroup: chromium raises some of its threads to nice -8 and puts its
+    processes in sessions of their own). Returns how many processes were changed."""
+    todo, changed = _children(os.getpid()), 0
+    while todo:
+        pid = todo.pop()
+        todo += _children(pid)
+        try:
+            if "chrom" not in Path(f"/proc/{pid}/comm").read_text():
+                continue
+            for task in Path(f"/proc/{pid}/task").iterdir():
+                os.setpriority(os.PRIO_PROCESS, int(task.name), nice)
+            Path(f"/proc/{pid}/autogroup").write_text(str(nice))
+            changed += 1
+        except OSError:
+            continue  # ended meanwhile, or not allowed: leave it
+    return changed
 
 
 def _truthy(value: Any) -> bool:
