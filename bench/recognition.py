@@ -21,7 +21,7 @@ stripped). The scripted labels of the unstripped recordings are read here, for e
   threshold at all (it may have left it again).
 
 Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4]
-       [--tasks handover,handover_back,knot1,knot2] [--save LIB]
+       [--tasks handover,handover_back,knot1,knot2] [--save LIB | --load LIB]
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ from learning.hmm.model import HierarchicalModel, symbol
 from learning.hmm.recognize import Recognition, recognize
 from learning.hmm.streaming import UNAMBIGUOUS_P
 from learning.library import Demonstration, Library
+from learning.library_store import load as load_library
 from learning.library_store import save as save_library
 from ui.learn_command import demonstration
 from workcell.recording import load_recording
@@ -155,6 +156,7 @@ def main() -> None:
     parser.add_argument("--test", type=int, default=4, help="held-out demos per task")
     parser.add_argument("--tasks", default=",".join(TASKS))
     parser.add_argument("--save", type=Path, help="write the library and its model here")
+    parser.add_argument("--load", type=Path, help="use this library and model (from --save)")
     args = parser.parse_args()
     tasks = args.tasks.split(",")
     files = {k: sorted(args.demos.glob(f"{k}_seed*.mcap")) for k in tasks}
@@ -164,8 +166,13 @@ def main() -> None:
     lib, model = Library(), HierarchicalModel()
     train = [files[k][i] for i in range(args.train) for k in tasks]
     t0 = time.perf_counter()
-    for path in train:
-        model.learn(demonstration(path), lib)
+    if args.load:
+        lib, model = load_library(args.load), store.load(store.model_path(args.load))
+        if list(model.demos) != [p.name for p in train]:
+            raise SystemExit(f"error: {args.load} was not learned from these training demos")
+    else:
+        for path in train:
+            model.learn(demonstration(path), lib)
     learn_s = time.perf_counter() - t0
     print(
         f"learned {len(train)} demos in {learn_s:.1f} s: {len(lib.primitives)} primitives, "

@@ -167,6 +167,9 @@ def _fit_size(seqs: Sequence[np.ndarray], n: int) -> tuple[GaussianHMM, float]:
         empty = fitted.sum(axis=1) <= 0.0  # a state EM never visited keeps its initial row
         fitted[empty] = trans[empty]
         m.transmat_ = fitted
+        # hmmlearn's M-step can leave diagonal variances below min_covar (a feature constant
+        # in a hold): floor them, or such a state rejects a held-out hold for a tremor
+        m.covars_ = np.maximum(np.asarray(m._covars_), MIN_VAR)
     loglik = float(m.score(x, lengths))
     f = x.shape[1]
     free = (n - 1) + 2 * n * f  # n - 1 free transitions (the last row is fixed), means, variances
@@ -209,7 +212,7 @@ def fit_character(name: str, sequences: Sequence[np.ndarray]) -> CharacterHMM:
         startprob=np.asarray(m.startprob_, dtype=np.float64),
         transmat=trans,
         means=np.asarray(m.means_, dtype=np.float64),
-        variances=np.asarray(m._covars_, dtype=np.float64),
+        variances=np.maximum(np.asarray(m._covars_, dtype=np.float64), MIN_VAR),
         exit_prob=exit_prob,
         bic=float(bic),
         n_obs=int(sum(len(s) for s in seqs)),

@@ -7,9 +7,9 @@ word model's vocabulary p's left-to-right chain and a rest state after p. Transi
 - inside p: p's fitted transitions; p's last state leaves with p's `exit_prob`, split by the
   word model's `after[p]` between the first states of the next primitives and p's rest (its
   `END` share is the last state's end probability);
-- a rest after c stays with 1 - 1 / (mean rest length of all skills) and leaves to the first states of the
-  primitives with the word model's `after_rest[c]` (its `END` share is the end probability
-  `log_end`, applied when a finished recording is scored; it is not a transition).
+- a rest after c stays with 1 - 1 / (mean rest length of all skills) and leaves to the first
+  states of the primitives with the word model's `after_rest[c]` (its `END` share is the end
+  probability `log_end`, applied when a finished recording is scored; not a transition).
 
 Emissions are rows of an `EmissionTable` shared by all composites of a model, so each
 observation's Gaussian densities are computed once for every composite.

@@ -18,6 +18,8 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 
 @dataclass
 class TrieNode:
@@ -93,3 +95,67 @@ class Dictionary:
 
         walk(self.root, ())
         return out
+
+
+TAU = 1.0  # edit operations per e-fold of probability in `PrefixMatcher.query`
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One demonstration's sequences per arm (primitive symbols), under its skill."""
+
+    skill: str
+    arms: dict[str, tuple[str, ...]]
+
+
+class PrefixMatcher:
+    """Approximate dictionary lookup of the primitives recognized so far, token by token.
+
+    Exact prefix walks break on the first misrecognized primitive, so the skills are ranked by
+    edit distance (insertions, deletions and substitutions cost 1) between the recognized
+    sequence of each arm and the best-matching prefix of each entry's (the whole entry once the
+    recording is finished), summed over the arms of the same entry: d_k = min over the entries
+    of skill k. P(k) is proportional to exp(-d_k / TAU). One dynamic-programming row per entry
+    and arm is kept and advanced by one token in O(entry length), so nothing is rescored.
+    """
+
+    def __init__(self, entries: Sequence[Entry]) -> None:
+        self.entries = list(entries)
+        self.rows = [
+            {a: np.arange(len(s) + 1, dtype=np.int64) for a, s in e.arms.items()}
+            for e in self.entries
+        ]
+        self.tokens: dict[str, list[str]] = {}
+
+    def push(self, arm: str, symbol: str) -> None:
+        """One more recognized primitive on `arm`."""
+        self.tokens.setdefault(arm, []).append(symbol)
+        for e, rows in zip(self.entries, self.rows, strict=True):
+            seq = e.arms.get(arm, ())
+            old = rows.setdefault(arm, np.arange(len(seq) + 1, dtype=np.int64))
+            # new[j] = min(old[j] + 1, old[j-1] + mismatch, new[j-1] + 1); the last term (an
+            # entry symbol skipped) chains along the row: new[j] - j = running min of (x_i - i)
+            match = old[:-1] + np.array([s != symbol for s in seq], dtype=np.int64)
+            x = np.concatenate([[old[0] + 1], np.minimum(match, old[1:] + 1)])
+            j = np.arange(len(x))
+            rows[arm] = np.minimum.accumulate(x - j) + j
+
+    def distances(self, *, complete: bool = False) -> dict[str, float]:
+        """Skill -> edit distance of the best entry (prefix match unless `complete`)."""
+        out: dict[str, float] = {}
+        for e, rows in zip(self.entries, self.rows, strict=True):
+            d = float(sum(int(r[-1] if complete else r.min()) for r in rows.values()))
+            out[e.skill] = min(out.get(e.skill, np.inf), d)
+        return out
+
+    def query(self, *, complete: bool = False) -> dict[str, float]:
+        """Skill -> probability, best first."""
+        d = self.distances(complete=complete)
+        if not d:
+            return {}
+        names = sorted(d)
+        v = -np.array([d[k] for k in names]) / TAU
+        p = np.exp(v - v.max())
+        p /= p.sum()
+        order = np.argsort(-p, kind="stable")
+        return {names[i]: float(p[i]) for i in order}

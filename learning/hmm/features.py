@@ -212,6 +212,7 @@ class CausalFeatures:
         self._turns: deque[float] = deque(maxlen=CHAIN_MEMORY)
         self._last_dir: tuple[int, int, int] | None = None
         self._turn_value = 0.0
+        self.q: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
     def push(
         self, pos: npt.ArrayLike, quat: npt.ArrayLike, force: npt.ArrayLike, grip: float

@@ -26,7 +26,7 @@ import numpy as np
 
 from learning.hmm.character import CharacterHMM, fit_character
 from learning.hmm.composite import CompositeHMM, EmissionTable, build_composite
-from learning.hmm.dictionary import Dictionary
+from learning.hmm.dictionary import Dictionary, Entry
 from learning.hmm.exceptions import HMMError
 from learning.hmm.features import Observations, arm_observations
 from learning.hmm.words import REST, Run, WordModel, merge
@@ -216,6 +216,16 @@ class HierarchicalModel:
             kinds[name] = self.dictionary.insert(tokens(runs, rec.obs), rec.skill)
         self._cache.clear()
         return kinds
+
+    def entries(self) -> list[Entry]:
+        """The dictionary's entries: every demonstration's primitive sequence per arm."""
+        return [
+            Entry(
+                self.demos[name].skill,
+                {a: tuple(r.symbol for r in rs if r.symbol != REST) for a, rs in runs.items()},
+            )
+            for name, runs in self.sequences.items()
+        ]
 
     # Composite models, built on demand and cached until the next update.
 

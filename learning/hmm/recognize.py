@@ -112,6 +112,7 @@ def recognize(
         rec.step({a: d[i] for a, d in dens.items()})
         post = rec.skill_posterior()
         trace[i] = [post[k] for k in names]
+    rec.finish()
     final = rec.skill_posterior(finished=True)
     t = obs[rec.arms[0]].t[:n]
     best = names.index(next(iter(final)))

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from learning.hmm.dictionary import DictionaryQuery
+from learning.hmm.dictionary import DictionaryQuery, PrefixMatcher
 from learning.hmm.features import CausalFeatures
 from learning.hmm.forward import ForwardFilter
 from learning.hmm.model import HierarchicalModel
@@ -67,7 +67,9 @@ class StreamingRecognizer:
         }
         self._symbols = {a: c.symbols for a, c in self.pooled.items()}
         self._lead = {a: (REST, 0) for a in self.arms}
+        self._run = {a: REST for a in self.arms}  # the confirmed run going on
         self.recognized: list[str] = []  # arm-tagged primitive symbols, in order
+        self.matcher = PrefixMatcher(model.entries())
         self.t_obs = 0
 
     def push(self, samples: Mapping[str, ArmSample]) -> bool:
@@ -93,15 +95,30 @@ class StreamingRecognizer:
         self.t_obs += 1
 
     def _track(self, arm: str, f: ForwardFilter) -> None:
-        """Count a primitive as recognized once it leads the pooled posterior long enough."""
+        """A run is confirmed when one symbol has led the pooled posterior for `MIN_TOKEN_OBS`
+        observations; a primitive is recognized when its run is over (the next run is
+        confirmed), not when it starts: how a primitive goes on is what tells similar
+        primitives apart (a 1.4-turn wind from a 2.1-turn one)."""
         post = f.posterior()
-        syms = self._symbols[arm]
-        best = str(syms[int(np.argmax(post))])
+        best = str(self._symbols[arm][int(np.argmax(post))])
         lead, n = self._lead[arm]
         n = n + 1 if best == lead else 1
         self._lead[arm] = (best, n)
-        if best != REST and n == MIN_TOKEN_OBS:
-            self.recognized.append(f"{arm}:{best}")
+        if n == MIN_TOKEN_OBS and best != self._run[arm]:
+            self._commit(arm)
+            self._run[arm] = best
+
+    def _commit(self, arm: str) -> None:
+        run = self._run[arm]
+        if run != REST:
+            self.recognized.append(f"{arm}:{run}")
+            self.matcher.push(arm, run)
+
+    def finish(self) -> None:
+        """The recording is over: the runs going on are complete."""
+        for arm in self.arms:
+            self._commit(arm)
+            self._run[arm] = REST
 
     def log_likelihoods(self, *, finished: bool = False) -> dict[str, float]:
         """Skill -> sum over arms of log P(o_arm | skill) (with end probabilities if finished)."""
@@ -118,7 +135,14 @@ class StreamingRecognizer:
         return out
 
     def skill_posterior(self, *, finished: bool = False) -> dict[str, float]:
-        """Skill -> posterior probability, best first."""
+        """Skill -> probability, best first: the dictionary's approximate match of the
+        primitives recognized so far (`PrefixMatcher`; whole entries when `finished`, after
+        `finish`)."""
+        return self.matcher.query(complete=finished)
+
+    def word_posterior(self, *, finished: bool = False) -> dict[str, float]:
+        """Skill -> posterior of the skill composites' forward filters (first-order word
+        models), best first; shown beside the dictionary's ranking."""
         ll = self.log_likelihoods(finished=finished)
         v = self.weight * np.array([ll[k] for k in self.skills])
         p = np.exp(v - np.max(v))
