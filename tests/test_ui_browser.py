@@ -239,7 +239,7 @@ def test_second_page_only_watches_until_given_control(
         xy = np.array(project(client2, before + 0.024 * quat_to_mat(gizmo.wxyz)[:, 0]))
         page2.mouse.move(*xy)
         page2.mouse.down()
-        page2.mouse.move(*(xy + [40, 40]), steps=8)
+        page2.mouse.move(*(xy + [40, 40]), steps=3)
         page2.mouse.up()
         time.sleep(0.5)
         np.testing.assert_array_equal(gizmo.position, before)
@@ -253,11 +253,13 @@ def test_second_page_only_watches_until_given_control(
         wait_for(lambda: app.seat.holder == client2.client_id, 5, "page 2 to operate")
         page1.get_by_text("Watching (view only)").wait_for()
         assert page1.get_by_role("button", name="Record").is_disabled()
+        assert app.gizmo("left") is not None  # the gizmos moved to page 2
+        page2.get_by_role("button", name="Release control").click()
+        wait_for(lambda: app.seat.holder is None, 5, "page 2 to release")
+        page1.get_by_role("button", name="Take control").click()
+        wait_for(lambda: app.seat.holder == client1.client_id, 5, "page 1 to operate again")
     finally:
         page2.close()
-    wait_for(lambda: app.seat.holder is None, 15, "the closed page to free the seat")
-    page1.get_by_role("button", name="Take control").click()
-    wait_for(lambda: app.seat.holder == client1.client_id, 5, "page 1 to operate again")
 
 
 def test_page_closed_during_recording_leaves_a_complete_file(

@@ -21,6 +21,7 @@ import numpy as np
 import viser
 
 from ui.app.exceptions import CommandRefused
+from ui.app.gizmos import OperatorGizmos
 from ui.app.panels import ClientControls, SharedPanels
 from ui.app.physics_loop import PhysicsLoop
 from ui.app.safety import DEFAULT_HOST, SafeViserServer
@@ -32,7 +33,6 @@ from workcell.model import ARMS
 STREAM_HZ = 45.0  # scene frames sent per second (the bar is 30)
 PANEL_HZ = 5.0  # readout and plot refreshes per second
 NOTICE_EVERY_S = 2.0  # at most one notification per arm and kind of problem in this time
-GIZMO_SCALE_M = 0.03  # length of the gizmo arrows, metres
 COMMAND_TIMEOUT_S = 5.0
 
 
@@ -57,10 +57,11 @@ class WorkcellApp:
     ) -> None:
         self.server = SafeViserServer(host, port, label="skill-workcell", verbose=False)
         self.seat = OperatorSeat()
+        self.gizmos = OperatorGizmos(lambda arm: self.loop.sources[arm].pose)
         self._problems: deque[StylusProblem] = deque(maxlen=256)
         self.loop = PhysicsLoop(
             Path(recordings),
-            read_pose=self._operator_pose,
+            read_pose=self.gizmos.pose,
             on_problem=self._problems.append,
             frame_hz=max(60.0, stream_hz),
             realtime=realtime,
@@ -73,8 +74,6 @@ class WorkcellApp:
         self.panels = SharedPanels(self.server.gui)
         self.controls: dict[int, ClientControls] = {}
         self.clients: dict[int, viser.ClientHandle] = {}
-        self._gizmos: dict[str, viser.TransformControlsHandle] = {}
-        self._gizmo_lock = threading.RLock()
         self._last_notice: dict[tuple[str, str], float] = {}
         self._edge: dict[str, bool] = dict.fromkeys(ARMS, False)
         self._stop = threading.Event()
@@ -120,7 +119,13 @@ class WorkcellApp:
     # -- clients and the seat ------------------------------------------------------------------
     def _connect(self, client: viser.ClientHandle) -> None:
         cid = client.client_id
-        self.controls[cid] = ClientControls(client.gui, cid, self)
+        controls = self.controls[cid] = ClientControls(client.gui, cid, self)
+        frame = self.loop.frame
+        if frame is not None:  # a page that (re)connects shows the current state
+            controls.show_state(frame)
+            if frame.recording is not None:
+                controls.task.value = frame.recording.task  # type: ignore[misc]
+                controls.operator.value = frame.recording.operator  # type: ignore[misc]
         if self.seat.take(cid):
             self._give_gizmos(client)
         self.clients[cid] = client  # last: a page counts as connected once it is set up
@@ -131,8 +136,7 @@ class WorkcellApp:
         self.controls.pop(cid, None)
         self.clients.pop(cid, None)
         if self.seat.release(cid):
-            with self._gizmo_lock:
-                self._gizmos.clear()  # the page and its gizmos are gone; the styluses stay put
+            self.gizmos.take_back(page_gone=True)  # the styluses stay where they were
         self._refresh_roles()
 
     def _refresh_roles(self) -> None:
@@ -141,35 +145,15 @@ class WorkcellApp:
         for cid, controls in list(self.controls.items()):
             controls.show_role(operating=cid == holder, holder=holder, recording=recording)
 
-    def _give_gizmos(self, client: viser.ClientHandle) -> None:
-        with self._gizmo_lock:
-            for gizmo in self._gizmos.values():
-                gizmo.remove()
-            self._gizmos = {}
-            for arm in ARMS:
-                position, wxyz = self.loop.sources[arm].pose
-                self._gizmos[arm] = client.scene.add_transform_controls(
-                    f"/stylus/{arm}",
-                    scale=GIZMO_SCALE_M,
-                    position=position,
-                    wxyz=wxyz,
-                    depth_test=False,
-                )
-        frame = self.loop.frame
-        controls = self.controls.get(client.client_id)
-        if frame is not None and controls is not None:
-            controls.show_state(frame)
-
     def gizmo(self, arm: str) -> viser.TransformControlsHandle | None:
         """The operator's gizmo of `arm` (None when nobody operates)."""
-        with self._gizmo_lock:
-            return self._gizmos.get(arm)
+        return self.gizmos.get(arm)
 
-    def _operator_pose(self, arm: str) -> tuple[np.ndarray, np.ndarray] | None:
-        gizmo = self.gizmo(arm)
-        if gizmo is None:
-            return None
-        return np.array(gizmo.position, dtype=float), np.array(gizmo.wxyz, dtype=float)
+    def _give_gizmos(self, client: viser.ClientHandle) -> None:
+        self.gizmos.give(client)
+        frame, controls = self.loop.frame, self.controls.get(client.client_id)
+        if frame is not None and controls is not None:
+            controls.show_state(frame)
 
     # -- actions from the pages (viser threads) -------------------------------------------------
     def _notify(
@@ -208,10 +192,7 @@ class WorkcellApp:
 
     def release_control(self, client_id: int) -> None:
         if self.seat.release(client_id):
-            with self._gizmo_lock:
-                for gizmo in self._gizmos.values():
-                    gizmo.remove()
-                self._gizmos = {}
+            self.gizmos.take_back()
         self._refresh_roles()
 
     def set_buttons(self, client_id: int, arm: str, *, grip: bool, clutch: bool) -> None:
@@ -257,9 +238,8 @@ class WorkcellApp:
         homes = self._run(client_id, self.loop.reset)
         if homes is None:
             return
-        with self._gizmo_lock:
-            for arm, gizmo in self._gizmos.items():
-                gizmo.position, gizmo.wxyz = homes[arm]
+        for arm, (position, wxyz) in homes.items():
+            self.gizmos.put(arm, position, wxyz)
         self.drawer.clear_trails()
 
     # -- drawing thread ------------------------------------------------------------------------
@@ -291,9 +271,8 @@ class WorkcellApp:
         holder = self.seat.holder
         while self._problems:
             problem = self._problems.popleft()
-            gizmo = self.gizmo(problem.arm)
-            if gizmo is not None:  # show the pose in use, not the one refused
-                gizmo.position, gizmo.wxyz = self.loop.sources[problem.arm].pose
+            # show the pose in use, not the one refused
+            self.gizmos.put(problem.arm, *self.loop.sources[problem.arm].pose)
             self._notice_once(holder, problem.arm, problem.kind, problem.detail)
         for arm, readout in frame.arms.items():
             if readout.workspace_clamped and not self._edge[arm]:

@@ -10,6 +10,7 @@ measured real-time factor says so; the lag is not made up later.
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from collections import deque
@@ -77,6 +78,7 @@ class PhysicsLoop:
         self.frame_hz = frame_hz
         self.realtime = realtime
         self.frames_published = 0
+        self.errors: list[str] = []
         self._commands: SimpleQueue[Callable[[], None]] = SimpleQueue()
         self._stop = threading.Event()
         self._frame_lock = threading.Lock()
@@ -208,14 +210,27 @@ class PhysicsLoop:
                 ticks = MAX_BATCH
             if ticks <= 0:
                 time.sleep(0.0005)
-            for _ in range(ticks):
-                self.recorder.before_tick(self.session)
-                self.session.tick()
+            try:
+                for _ in range(ticks):
+                    self.recorder.before_tick(self.session)
+                    self.session.tick()
+            except Exception as err:  # keep the simulation alive; say what happened
+                self._fail(err)
             now = time.perf_counter()
             self._measure_rtf(now)
             if now >= next_frame:
                 self._publish()
                 next_frame = max(next_frame + 1.0 / self.frame_hz, now)
+
+    def _fail(self, err: Exception) -> None:
+        """A tick failed (e.g. the disk is full): close the recording, report, carry on."""
+        print(f"physics: {type(err).__name__}: {err}", file=sys.stderr, flush=True)
+        self.errors.append(f"{type(err).__name__}: {err}")
+        try:
+            self.recorder.stop(self.session)
+        except Exception as close_err:  # the file may be beyond saving; the session is not
+            self.errors.append(f"closing the recording: {close_err}")
+        self.session.sink = None
 
     def _run_commands(self) -> None:
         while True:
