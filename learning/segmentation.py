@@ -7,12 +7,15 @@ Cues, each found with a threshold taken from the demonstration itself:
 - gripper: the jaw opening crossing half-way between its robust closed and open levels, with
   hysteresis; a closing ends a primitive when the jaws have closed, an opening starts one;
 - force: the force magnitude crossing median + `MAD_K` x MAD (onset) and back (release);
-- turn: peaks of the path curvature of moving stretches above median + `MAD_K` x MAD.
+- turn: peaks of the path curvature of moving stretches above median + `MAD_K` x MAD;
+- handoff (optional, `handoffs=True`): one arm stops (or starts) while another keeps moving, so
+  there is no moment when every arm is still (the weakest cue in the non-maximum suppression).
 
-Fusion (docs/learning-segmentation.md): the dwell edges and the gripper events make the
-boundaries. A jaw closing inside a dwell means the stop before it belongs to the closing
-primitive: the stop is dropped and the closed jaws end the primitive. A jaw opening inside a
-dwell starts the next primitive: the restart after it is dropped. Force and turn events are
+Fusion (docs/learning-segmentation.md): the dwell edges and the gripper events (and the
+handoffs, when asked for) make the boundaries. A jaw closing inside a dwell means the stop
+before it belongs to the closing primitive: the stop is dropped and the closed jaws end the
+primitive. A jaw opening inside a dwell starts the next primitive: the restart after it is
+dropped. Force and turn events are
 kept as evidence (`Segmentation.cues`); on the scripted demonstrations they fall inside
 primitives (a pull tightening the thread, a via point), so they are not boundaries on their own.
 Boundaries closer than `MIN_PRIMITIVE_S` are merged (non-maximum suppression by cue strength).
@@ -43,7 +46,7 @@ MAD_K = 5.0  # robust threshold median + k * MAD for the force and curvature cue
 MAD_TO_SIGMA = 1.4826  # MAD of a normal distribution times this is its standard deviation
 
 # Strength of each cue in the non-maximum suppression (a gripper event is sharper than a dwell).
-CUE_RANK = {"grip_open": 3, "grip_closed": 3, "restart": 2, "stop": 1}
+CUE_RANK = {"grip_open": 3, "grip_closed": 3, "restart": 2, "stop": 1, "handoff": 0}
 
 
 @dataclass(frozen=True)
@@ -52,7 +55,8 @@ class Segmentation:
 
     Attributes:
         boundaries: (K,) sorted boundary times, s.
-        kinds: the cue that placed each boundary ("stop", "restart", "grip_open", "grip_closed").
+        kinds: the cue that placed each boundary ("stop", "restart", "grip_open", "grip_closed",
+            "handoff").
         dwells: (D, 2) start and end times of the dwells, s.
         speed_threshold: the still speed, m/s.
         cues: every cue's event times, s, including those not used as boundaries.
@@ -162,6 +166,7 @@ def detect_boundaries(
     still_fraction: float = STILL_FRACTION,
     min_dwell_s: float = MIN_DWELL_S,
     min_primitive_s: float = MIN_PRIMITIVE_S,
+    handoffs: bool = False,
 ) -> Segmentation:
     """Primitive boundaries of a demonstration by one or more arms.
 
@@ -174,6 +179,9 @@ def detect_boundaries(
         still_fraction: still speed as a fraction of the robust peak speed.
         min_dwell_s: shortest dwell that separates primitives, s.
         min_primitive_s: boundaries closer than this are merged, s.
+        handoffs: also cut where one arm stops or starts while another keeps moving (off by
+            default: on the step-labelled knot demos it lowered F1 from 0.58 to 0.53, the
+            servo loops hand over between the arms inside one primitive).
 
     Returns:
         The boundaries with their cues (`Segmentation`).
@@ -253,6 +261,8 @@ def detect_boundaries(
     events += [(float(o), "grip_open") for o in opened_t]
     if n and not still[0]:
         events.append((tt[0], "restart"))  # moving from the first sample: a primitive starts
+    if handoffs and len(speeds) > 1:
+        events += _handoffs(tt, speeds, threshold, edge=edge, min_dwell=min_dwell, dwells=dwells)
 
     boundaries, kinds = _merge(events, min_primitive_s)
 
@@ -287,6 +297,36 @@ def detect_boundaries(
         speed_threshold=threshold,
         cues=cues,
     )
+
+
+def _handoffs(
+    t: np.ndarray,
+    speeds: list[np.ndarray],
+    threshold: float,
+    *,
+    edge: int,
+    min_dwell: int,
+    dwells: np.ndarray,
+) -> list[tuple[float, str]]:
+    """Handoff events: an arm stops, or starts, while another arm is moving (the work passes
+    from one hand to the other without a moment when both are still)."""
+    n = len(t)
+    out: list[tuple[float, str]] = []
+    in_dwell = np.zeros(n, dtype=bool)
+    for s, e in dwells:
+        in_dwell[s : e + 1] = True
+    for k, sp in enumerate(speeds):
+        own = sp <= threshold
+        own[:edge], own[n - edge :] = own[edge], own[n - edge - 1]
+        others = np.max([x for j, x in enumerate(speeds) if j != k], axis=0) > threshold
+        for s, e in _runs(own):
+            if e - s < min_dwell:
+                continue
+            if s > 0 and others[s] and not in_dwell[s]:
+                out.append((float(t[s]), "handoff"))
+            if e < n and others[min(e, n - 1)] and not in_dwell[min(e, n - 1)]:
+                out.append((float(t[min(e, n - 1)]), "handoff"))
+    return out
 
 
 def _merge(events: list[tuple[float, str]], min_gap_s: float) -> tuple[np.ndarray, tuple[str, ...]]:

@@ -117,3 +117,23 @@ def test_handover_samples_reach_boundary_f1_0_8_within_150_ms(pattern):
         total = score if total is None else total + score
     assert total is not None
     assert total.f1 >= 0.8, total
+
+
+def test_handoff_between_arms_is_a_boundary_without_a_common_dwell() -> None:
+    """The left arm moves for 1 s and stops just as the right arm starts its own 1 s move: at
+    no moment are both still, so only the handoff cue (an option, off by default) can cut
+    there."""
+    rng = np.random.default_rng(6)
+    still = np.zeros(3)
+    t, left = _smoothstep_path([(0.5, still), (1.0, np.array([0.04, 0.0, 0.0])), (1.5, still)], rng)
+    _, right = _smoothstep_path(
+        [(1.45, still), (1.0, np.array([0.0, -0.04, 0.01])), (0.55, still)], rng
+    )
+    seg = detect_boundaries(t, [left, right], handoffs=True)
+    near = np.abs(seg.boundaries - 1.5)
+    assert near.min() <= 0.15, seg.boundaries
+    assert seg.kinds[int(np.argmin(near))] == "handoff"
+    # the motions' own ends are found too: 0.5 s (left starts) and 2.45 s (right stops)
+    assert score_boundaries(seg.boundaries, np.array([0.5, 1.5, 2.45])).f1 == 1.0
+    plain = detect_boundaries(t, [left, right])
+    assert np.abs(plain.boundaries - 1.5).min() > 0.15
