@@ -244,6 +244,12 @@ def test_second_page_only_watches_until_given_control(
         time.sleep(0.5)
         np.testing.assert_array_equal(gizmo.position, before)
         np.testing.assert_array_equal(app.loop.sources["left"].pose[0], before)
+        # forged events from the watching page (its controls are disabled) change nothing either
+        app.record(client2.client_id, "forged", "x")
+        app.set_buttons(client2.client_id, "left", grip=True, clutch=True)
+        app.reset(client2.client_id)
+        assert not app.loop.recorder.active
+        assert not app.loop.sources["left"].grip_closed and not app.loop.sources["left"].clutch
         # the operator releases, the watcher takes control
         page1.get_by_role("button", name="Release control").click()
         wait_for(lambda: app.seat.holder is None, 5, "the seat to be free")

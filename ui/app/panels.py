@@ -23,6 +23,7 @@ from ui.app.recorder import SavedRecording
 from workcell.model import ARMS
 
 FORCE_WINDOW_S = 5.0  # seconds of shaft force shown
+FORCE_PLOT_MAX_N = 1.0  # top of the force plot, newtons (the joint servos saturate at 1 N)
 FORCE_RGB = {"left": "#3cc85a", "right": "#e68c1e"}
 HOTKEYS: dict[str, HotkeyKey] = {"left": "G", "right": "H"}  # toggle each gripper from the keyboard
 
@@ -80,7 +81,11 @@ class SharedPanels:
                     viser.uplot.Series(label="left |F| (N)", stroke=FORCE_RGB["left"], width=2),
                     viser.uplot.Series(label="right |F| (N)", stroke=FORCE_RGB["right"], width=2),
                 ),
-                scales={"x": viser.uplot.Scale(time=False, auto=True)},
+                scales={
+                    "x": viser.uplot.Scale(time=False, auto=True),
+                    # fixed, so that gauge noise of a few mN does not fill the plot
+                    "y": viser.uplot.Scale(auto=False, range=(0.0, FORCE_PLOT_MAX_N)),
+                },
                 aspect=2.0,
             )
         with gui.add_folder("Recordings of this session", order=5):
