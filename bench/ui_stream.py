@@ -7,8 +7,9 @@ as it ends; one line of JSON closes the run):
 - baseline: the app with no page (physics + drawing thread, nobody to send to);
 - resting: one chromium page (Debian's, software WebGL), the scene at rest;
 - moving: the same page while both gizmos circle (2 cm radius, 0.5 Hz), so every frame changes.
-"received" counts websocket messages that carry updates of the drawn scene (viser drops
-unchanged values and stale poses, so this is what reaches the page); "animation" counts the
+"received" counts the scene frames the app sent to the page during the phase, each decoded from
+what the page received (viser drops unchanged values and stale poses, so a slow page gets fewer,
+newer frames); "animation" counts the
 page's requestAnimationFrame callbacks (an upper bound of what it draws). The bar: >= 30 Hz
 received while the real-time factor stays >= 0.95.
 """
@@ -23,6 +24,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -131,11 +133,15 @@ class App:
 
 # -- the harness ------------------------------------------------------------------------------
 class FrameCounter:
-    """Counts websocket messages from the server that carry updates of the drawn scene."""
+    """What the page receives: per websocket message, the server's send time (viser stamps
+    each with its perf_counter, the app's clock) and the drawn nodes it updates.
+
+    Frames are counted by when the app sent them, so a page that is handed its messages late
+    (playwright delivers them in bursts when chromium is starved) is not credited with bursts;
+    everything sent is received by the end of the run (the harness drains before counting)."""
 
     def __init__(self) -> None:
-        self.scene_frames = 0
-        self.messages = 0
+        self.messages: list[tuple[float, set[str]]] = []
         self.bytes = 0
         self._zstd = zstandard.ZstdDecompressor()
 
@@ -147,17 +153,33 @@ class FrameCounter:
         inner = msgspec.msgpack.decode(
             self._zstd.decompress(raw[16 : 16 + packed], max_output_size=size)
         )
-        names = [m.get("name") or "" for m in inner["messages"]]
-        self.messages += 1
         self.bytes += len(raw)
-        if any(n.startswith("/workcell/") for n in names):
-            self.scene_frames += 1
+        names = {m.get("name") or "" for m in inner["messages"]}
+        self.messages.append(
+            (float(inner["timestampSec"]), {n for n in names if n.startswith("/workcell/")})
+        )
+
+    def rates(self, window_s: tuple[float, float]) -> tuple[float, float]:
+        """(scene frames, websocket messages) per second sent within the window and received.
+
+        A frame is counted once even when viser splits it over two messages: by the drawn node
+        updated most often (a moving shaft changes in every frame)."""
+        t0, t1 = window_s
+        inside = [names for t, names in self.messages if t0 <= t < t1]
+        per_node = Counter(name for names in inside for name in names)
+        return max(per_node.values(), default=0) / (t1 - t0), len(inside) / (t1 - t0)
 
 
-def measure(app: App, page: Any, counter: FrameCounter, seconds: float) -> dict:
+ANIMATION_JS = (
+    "window.__animationFrames = 0;"
+    " (function f() { window.__animationFrames++; requestAnimationFrame(f); })();"
+)
+
+
+def measure(app: App, page: Any, seconds: float) -> dict:
     """Rates over `seconds` of wall time (page events are handled while playwright waits)."""
-    f0, m0 = counter.scene_frames, counter.messages
-    a0 = page.evaluate("window.__animationFrames") if page is not None else 0
+    js = "[performance.now(), window.__animationFrames]"
+    p0 = page.evaluate(js) if page is not None else [0.0, 0]
     s0 = app.stats()
     t0 = time.perf_counter()
     rtfs = []
@@ -168,17 +190,17 @@ def measure(app: App, page: Any, counter: FrameCounter, seconds: float) -> dict:
             time.sleep(0.5)
         rtfs.append(app.stats()["rtf"])
     s1 = app.stats()
-    wall = time.perf_counter() - t0
-    a1 = page.evaluate("window.__animationFrames") if page is not None else 0
+    p1 = page.evaluate(js) if page is not None else [1.0, 0]
     app_wall = s1["wall_s"] - s0["wall_s"]
     return {
-        "received_hz": (counter.scene_frames - f0) / wall,
-        "messages_hz": (counter.messages - m0) / wall,
-        "animation_hz": (a1 - a0) / wall,
+        "window_s": (s0["wall_s"], s1["wall_s"]),
+        "animation_hz": (p1[1] - p0[1]) / max((p1[0] - p0[0]) / 1000.0, 1e-9),
         "sent_hz": (s1["sent"] - s0["sent"]) / app_wall,
         "rtf": (s1["sim_s"] - s0["sim_s"]) / app_wall,
         "rtf_min_1s": float(min(rtfs[2:] or rtfs)),
         "app_cpu": (s1["cpu_s"] - s0["cpu_s"]) / app_wall,
+        "received_hz": 0.0,
+        "messages_hz": 0.0,
     }
 
 
@@ -213,16 +235,13 @@ def main() -> None:
     app = App()
     try:
         time.sleep(1.0)
-        base = measure(app, None, FrameCounter(), BASELINE_S)
+        base = measure(app, None, BASELINE_S)
         show("baseline", base)
         counter = FrameCounter()
         with browser() as b:
             page = b.new_page(viewport=VIEWPORT)
             page.on("websocket", lambda ws: ws.on("framereceived", counter))
-            page.add_init_script(
-                "window.__animationFrames = 0; (function f() { window.__animationFrames++;"
-                " requestAnimationFrame(f); })();"
-            )
+            page.add_init_script(ANIMATION_JS)
             t0 = time.perf_counter()
             page.goto(app.url)
             while app.stats()["operator"] is None:
@@ -232,11 +251,14 @@ def main() -> None:
             if args.browser_nice:
                 n = renice_browser(args.browser_nice)
                 print(f"chromium: {n} processes set to nice {args.browser_nice}")
-            resting = measure(app, page, counter, PHASE_S)
-            show("resting", resting)
+            resting = measure(app, page, PHASE_S)
             app.send("move")
-            moving = measure(app, page, counter, PHASE_S)
+            moving = measure(app, page, PHASE_S)
             app.send("rest")
+            page.wait_for_timeout(3000)  # the page receives what was sent
+            for phase in (resting, moving):
+                phase["received_hz"], phase["messages_hz"] = counter.rates(phase["window_s"])
+            show("resting", resting)
             show("moving", moving)
             kib_s = counter.bytes / 1024 / (time.perf_counter() - t0)
     finally:
