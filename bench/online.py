@@ -6,12 +6,11 @@ the last knot2 of `--demos`) is streamed sample by sample through `StreamingReco
 (features, emissions, every skill and arm filter, the pooled primitive filters, the dictionary
 token tracker). The baseline, in the same run, is what hmmlearn offers for on-line use: at every
 new observation, `GaussianHMM.score` of the whole prefix on every composite the recognizer
-filters, over the first `--baseline-s` seconds (it grows with the prefix; its cost at the end of
-that stretch is printed too). Both give the same log-likelihoods (the largest relative
-difference is printed). Target: under 0.2 ms per sample.
+filters; its cost grows with the prefix, so it is timed at prefixes of 1, 5 and 10 s. Both give
+the same log-likelihoods (the largest relative difference is printed). Target: under 0.2 ms per
+sample.
 
 Usage: python bench/online.py [--library LIB | --demos /work/corpus --train 8] [--file F]
-       [--baseline-s 10]
 """
 
 from __future__ import annotations
@@ -32,6 +31,7 @@ from ui.learn_command import demonstration
 
 TASKS = ("handover", "handover_back", "knot1", "knot2")
 TARGET_MS = 0.2  # ms per sample
+PREFIXES_S = (1.0, 5.0, 10.0)  # s, prefix lengths at which hmmlearn's rescoring is timed
 
 
 def main() -> None:
@@ -40,7 +40,6 @@ def main() -> None:
     parser.add_argument("--demos", type=Path, default=Path("/work/corpus"))
     parser.add_argument("--train", type=int, default=8, help="training demos per task")
     parser.add_argument("--file", type=Path, help="recording to stream")
-    parser.add_argument("--baseline-s", type=float, default=10.0)
     args = parser.parse_args()
     if args.library:
         model = store.load(store.model_path(args.library))
@@ -84,7 +83,8 @@ def main() -> None:
     worst_ms = 1e3 * max(step_times)
     p99_ms = 1e3 * float(np.percentile(step_times, 99))
 
-    # Baseline: hmmlearn rescoring the prefix at every observation, same composites.
+    # Baseline: hmmlearn rescoring the prefix at every new observation, same composites. Its
+    # cost grows with the prefix, so it is timed once at each of a few prefix lengths.
     obs = {
         a: arm_observations(
             demo.t, *(getattr(demo.arms[a], f) for f in ("pos", "quat", "force", "grip"))
@@ -93,17 +93,14 @@ def main() -> None:
     }
     models = {key: c.to_hmmlearn(model.table) for key, c in rec.composites.items()}
     models.update({(None, a): c.to_hmmlearn(model.table) for a, c in rec.pooled.items()})
-    n_obs = min(int(args.baseline_s / (OBS_STEP * SAMPLE_DT_S)), *(len(x) for x in obs.values()))
-    t0 = time.perf_counter()
-    last = 0.0
-    for k in range(1, n_obs + 1):
+    n_max = min(len(x) for x in obs.values())
+    base: dict[float, float] = {}
+    for span in PREFIXES_S:
+        k = min(int(span / (OBS_STEP * SAMPLE_DT_S)), n_max)
         a = time.perf_counter()
         for (_, arm), m in models.items():
             m.score(obs[arm][:k])
-        last = time.perf_counter() - a
-    base_s = time.perf_counter() - t0
-    base_ms = 1e3 * base_s / (n_obs * OBS_STEP)
-    base_end_ms = 1e3 * last / OBS_STEP
+        base[span] = 1e3 * (time.perf_counter() - a) / OBS_STEP  # one rescore per 10 samples
 
     # Same numbers: our filters after the whole recording against one hmmlearn score.
     worst_rel = 0.0
@@ -116,9 +113,9 @@ def main() -> None:
         f"{worst_ms:.3f} ms: the samples that complete an observation), target {TARGET_MS} ms"
     )
     print(
-        f"hmmlearn rescoring the prefix: {base_ms:.4f} ms per sample over the first "
-        f"{args.baseline_s:g} s ({n_obs} observations), {base_end_ms:.3f} ms per sample at "
-        f"its end; {base_ms / ours_ms:.1f}x ours"
+        "hmmlearn rescoring the prefix at every observation: "
+        + ", ".join(f"{v:.2f} ms per sample at {k:g} s" for k, v in base.items())
+        + f" ({base[PREFIXES_S[-1]] / ours_ms:.0f}x ours at {PREFIXES_S[-1]:g} s)"
     )
     print(f"largest relative difference of the log-likelihoods: {worst_rel:.2e}")
     print(
@@ -127,10 +124,8 @@ def main() -> None:
                 "ours_ms_per_sample": round(ours_ms, 4),
                 "ours_p99_ms_per_sample": round(p99_ms, 4),
                 "ours_worst_ms_per_sample": round(worst_ms, 3),
-                "hmmlearn_prefix_ms_per_sample": round(base_ms, 4),
-                "hmmlearn_prefix_end_ms_per_sample": round(base_end_ms, 4),
-                "baseline_span_s": args.baseline_s,
-                "speedup_x": round(base_ms / ours_ms, 1),
+                **{f"hmmlearn_prefix_{k:g}s_ms_per_sample": round(v, 3) for k, v in base.items()},
+                "speedup_at_10s_x": round(base[10.0] / ours_ms, 1),
                 "loglik_max_rel_diff": float(f"{worst_rel:.2e}"),
                 "target_ms_per_sample": TARGET_MS,
                 "characters": len(model.characters),

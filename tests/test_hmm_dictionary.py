@@ -3,9 +3,10 @@ scores that prefer the skill a sequence came from."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from learning.hmm.dictionary import Dictionary
+from learning.hmm.dictionary import Dictionary, Entry, PrefixMatcher
 from learning.hmm.words import REST, Run, WordModel
 
 
@@ -51,3 +52,40 @@ def test_duration_model_prefers_seen_lengths():
     assert (
         w.log_score([Run("wind", 0, 44)]) > w.log_score([Run("wind", 0, 88)]) + 3.0
     )  # 2.8 sd of log duration
+
+
+def _levenshtein(a: list[str], b: list[str]) -> int:
+    d = list(range(len(b) + 1))
+    for i, x in enumerate(a, 1):
+        prev, d[0] = d[0], i
+        for j, y in enumerate(b, 1):
+            prev, d[j] = d[j], min(d[j] + 1, d[j - 1] + 1, prev + (x != y))
+    return d[-1]
+
+
+def test_prefix_matcher_rows_equal_edit_distances():
+    rng = np.random.default_rng(4)
+    alphabet = list("abcde")
+    entry = [str(s) for s in rng.choice(alphabet, 12)]
+    tokens = [str(s) for s in rng.choice(alphabet, 9)]
+    m = PrefixMatcher([Entry("k", {"left": tuple(entry)})])
+    for t in tokens:
+        m.push("left", t)
+    assert m.distances(complete=True)["k"] == _levenshtein(tokens, entry)
+    assert m.distances()["k"] == min(_levenshtein(tokens, entry[:j]) for j in range(13))
+
+
+def test_prefix_matcher_tolerates_a_misrecognized_primitive_and_tells_a_prefix_word():
+    short = ("a", "b", "c", "d")
+    longer = ("a", "b", "c", "d", "e", "f", "g")
+    m = PrefixMatcher(
+        [Entry("handover", {"left": short}), Entry("handover_back", {"left": longer})]
+    )
+    for s in ("a", "x", "c"):  # b misrecognized as x
+        m.push("left", s)
+    q = m.query()
+    assert q["handover"] == pytest.approx(0.5) and q["handover_back"] == pytest.approx(0.5)
+    m.push("left", "d")
+    done = m.query(complete=True)  # the recording ended after d: the longer word is 3 short
+    assert next(iter(done)) == "handover"
+    assert done["handover"] == pytest.approx(1 / (1 + np.exp(-3.0)))

@@ -79,13 +79,21 @@ class CharacterHMM:
         z = (np.log(max(n, 1)) - mu) / sd
         return float(-0.5 * z * z - np.log(sd * np.sqrt(2 * np.pi)))
 
-    def score(self, x: np.ndarray) -> float:
-        """log P(x | model) of one isolated instance (T, F), ending in any state."""
-        from learning.hmm.forward import forward_log_likelihood
+    def score(self, x: np.ndarray, *, complete: bool = False) -> float:
+        """log P(x | model) of one instance (T, F), ending in any state (hmmlearn's `score`),
+        or with `complete` in the last state and leaving it (a whole instance: otherwise a
+        short hold fits the still first state of any motion)."""
+        from learning.hmm.forward import ForwardFilter
 
-        return forward_log_likelihood(
-            np.log(self.startprob + 1e-300), np.log(self.transmat + 1e-300), self.log_emission(x)
-        )
+        with np.errstate(divide="ignore"):
+            f = ForwardFilter(np.log(self.startprob), self.transmat)
+            for row in self.log_emission(x):
+                f.step(row)
+            if not complete:
+                return f.log_likelihood()
+            end = np.full(self.n_states, -np.inf)
+            end[-1] = np.log(self.exit_prob)
+            return f.log_likelihood(end)
 
 
 def log_gaussian(x: np.ndarray, means: np.ndarray, variances: np.ndarray) -> np.ndarray:
@@ -187,7 +195,8 @@ def fit_character(name: str, sequences: Sequence[np.ndarray]) -> CharacterHMM:
         HMMError: no instance, or an instance shorter than 2 observations.
     """
     every = [np.asarray(s, dtype=np.float64) for s in sequences]
-    seqs = every[-MAX_INSTANCES:]
+    pick = np.unique(np.linspace(0, len(every) - 1, min(len(every), MAX_INSTANCES)).round())
+    seqs = [every[int(i)] for i in pick]  # spread over all instances (and so all demos)
     if not seqs or min(len(s) for s in seqs) < 2:
         raise HMMError(
             f"primitive {name}: need instances of >= 2 observations, got lengths "
@@ -221,6 +230,7 @@ def fit_character(name: str, sequences: Sequence[np.ndarray]) -> CharacterHMM:
 
 
 def recognize_isolated(models: Sequence[CharacterHMM], x: np.ndarray) -> list[tuple[str, float]]:
-    """(name, log P(x | model) + log P(length | model)) for one instance (T, F), best first."""
-    scores = [(m.name, m.score(x) + m.log_length_density(len(x))) for m in models]
+    """(name, log P(x, complete | model) + log P(length | model)) for one instance (T, F),
+    best first."""
+    scores = [(m.name, m.score(x, complete=True) + m.log_length_density(len(x))) for m in models]
     return sorted(scores, key=lambda s: -s[1])

@@ -97,7 +97,8 @@ class Dictionary:
         return out
 
 
-TAU = 1.0  # edit operations per e-fold of probability in `PrefixMatcher.query`
+TAU = 1.0  # edit cost per e-fold of probability in `PrefixMatcher.query`
+MIN_WEIGHT = 0.05  # edit cost of a symbol every skill uses alike (`symbol_weights`)
 
 
 @dataclass(frozen=True)
@@ -108,43 +109,81 @@ class Entry:
     arms: dict[str, tuple[str, ...]]
 
 
+def symbol_weights(entries: Sequence[Entry], *, floor: float = MIN_WEIGHT) -> dict[str, float]:
+    """Edit cost of each symbol: 1 - H(skill | symbol) / log(skills), floored at `floor`.
+
+    A symbol's skill distribution counts its occurrences per skill divided by that skill's
+    entries; a hold that every skill uses costs almost nothing to insert, delete or confuse,
+    a primitive only one skill uses costs 1.
+    """
+    skills = sorted({e.skill for e in entries})
+    if len(skills) < 2:
+        return {}
+    per_skill = Counter(e.skill for e in entries)
+    counts: dict[str, Counter[str]] = {}
+    for e in entries:
+        for seq in e.arms.values():
+            for sym in seq:
+                counts.setdefault(sym, Counter())[e.skill] += 1
+    out = {}
+    for sym, c in counts.items():
+        p = np.array([c[k] / per_skill[k] for k in skills])
+        p = p[p > 0] / p.sum()
+        h = float(-(p * np.log(p)).sum())
+        out[sym] = max(1.0 - h / np.log(len(skills)), floor)
+    return out
+
+
 class PrefixMatcher:
     """Approximate dictionary lookup of the primitives recognized so far, token by token.
 
     Exact prefix walks break on the first misrecognized primitive, so the skills are ranked by
-    edit distance (insertions, deletions and substitutions cost 1) between the recognized
-    sequence of each arm and the best-matching prefix of each entry's (the whole entry once the
-    recording is finished), summed over the arms of the same entry: d_k = min over the entries
-    of skill k. P(k) is proportional to exp(-d_k / TAU). One dynamic-programming row per entry
-    and arm is kept and advanced by one token in O(entry length), so nothing is rescored.
+    a weighted edit distance between the recognized sequence of each arm and the best-matching
+    prefix of each entry's (the whole entry once the recording is finished), summed over the
+    arms of the same entry: d_k = min over the entries of skill k; P(k) proportional to
+    exp(-d_k / TAU). Inserting or deleting symbol s costs its weight w(s), substituting a for b
+    max(w(a), w(b)); symbols without a weight weigh 1, and by default none has one (plain edit
+    distance). `symbol_weights` makes the symbols every skill uses cheap; on the held-out
+    scripted demonstrations it ranked worse (docs/learning-recognition.md): a handover and a
+    handover_back differ in how many of the shared primitives they chain, not in which.
+    One dynamic-programming row per entry and arm is kept and advanced by one token in
+    O(entry length): nothing is rescored.
     """
 
-    def __init__(self, entries: Sequence[Entry]) -> None:
+    def __init__(self, entries: Sequence[Entry], weights: dict[str, float] | None = None) -> None:
         self.entries = list(entries)
-        self.rows = [
-            {a: np.arange(len(s) + 1, dtype=np.int64) for a, s in e.arms.items()}
+        self.weights = {} if weights is None else weights
+        self._w = [
+            {a: np.array([self.weights.get(x, 1.0) for x in s]) for a, s in e.arms.items()}
             for e in self.entries
         ]
+        self._cum = [
+            {a: np.concatenate([[0.0], np.cumsum(w)]) for a, w in ws.items()} for ws in self._w
+        ]
+        self.rows = [{a: c.copy() for a, c in cum.items()} for cum in self._cum]
         self.tokens: dict[str, list[str]] = {}
 
     def push(self, arm: str, symbol: str) -> None:
         """One more recognized primitive on `arm`."""
         self.tokens.setdefault(arm, []).append(symbol)
-        for e, rows in zip(self.entries, self.rows, strict=True):
-            seq = e.arms.get(arm, ())
-            old = rows.setdefault(arm, np.arange(len(seq) + 1, dtype=np.int64))
-            # new[j] = min(old[j] + 1, old[j-1] + mismatch, new[j-1] + 1); the last term (an
-            # entry symbol skipped) chains along the row: new[j] - j = running min of (x_i - i)
-            match = old[:-1] + np.array([s != symbol for s in seq], dtype=np.int64)
-            x = np.concatenate([[old[0] + 1], np.minimum(match, old[1:] + 1)])
-            j = np.arange(len(x))
-            rows[arm] = np.minimum.accumulate(x - j) + j
+        wa = self.weights.get(symbol, 1.0)
+        for e, rows, ws, cums in zip(self.entries, self.rows, self._w, self._cum, strict=True):
+            if arm not in e.arms:
+                rows[arm] = rows.get(arm, np.zeros(1)) + wa
+                continue
+            seq, w, cum, old = e.arms[arm], ws[arm], cums[arm], rows[arm]
+            # new[j] = min(old[j] + w(a), old[j-1] + mismatch, new[j-1] + w(e_j)); the last
+            # term chains along the row: new[j] - cum[j] = running min of (x_i - cum[i])
+            same = np.array([x == symbol for x in seq], dtype=bool)
+            match = old[:-1] + np.where(same, 0.0, np.maximum(w, wa))
+            x = np.concatenate([[old[0] + wa], np.minimum(match, old[1:] + wa)])
+            rows[arm] = np.minimum.accumulate(x - cum) + cum
 
     def distances(self, *, complete: bool = False) -> dict[str, float]:
         """Skill -> edit distance of the best entry (prefix match unless `complete`)."""
         out: dict[str, float] = {}
         for e, rows in zip(self.entries, self.rows, strict=True):
-            d = float(sum(int(r[-1] if complete else r.min()) for r in rows.values()))
+            d = float(sum(r[-1] if complete else r.min() for r in rows.values()))
             out[e.skill] = min(out.get(e.skill, np.inf), d)
         return out
 
