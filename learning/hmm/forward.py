@@ -15,6 +15,9 @@ import numpy as np
 
 from learning.hmm.exceptions import HMMError
 
+DENSE_FAN_IN = 8  # predecessors from which a column joins the dense block
+BLOCK_MIN = 1e-250  # smallest block entry for which the shared maximum stays exact
+
 
 def logsumexp(x: np.ndarray) -> float:
     """log sum exp of a vector (-inf for an empty or all -inf one)."""
@@ -53,10 +56,30 @@ class ForwardFilter:
             raise HMMError(
                 f"transition matrix {self.trans.shape} does not match {self.log_start.size} states"
             )
+        n = self.log_start.size
         cols, rows = np.nonzero(self.trans.T)  # sorted by column
-        # A state nothing leads to (the opening rest) gets one -inf entry, so every column
-        # has a segment.
-        lonely = np.setdiff1d(np.arange(self.log_start.size), cols)
+        # Columns with many predecessors (a composite's first states: every primitive's last
+        # state and every rest leads there) and the rows that lead to all of them form a block
+        # B = trans[R][:, D] without zeros. One shared maximum over R is exact for it: each
+        # column keeps its largest term exp(0) B_ij > 0, and what underflows is below 1e-308
+        # of that. It runs dense, through BLAS; the other entries stay sparse, and the two
+        # parts of a column in D are added in log space.
+        fan_in = np.bincount(cols, minlength=n)
+        dense = np.flatnonzero(fan_in >= DENSE_FAN_IN)
+        feed = np.flatnonzero(
+            np.all(self.trans[:, dense] > BLOCK_MIN, axis=1) if dense.size else np.zeros(n, bool)
+        )
+        if dense.size and feed.size:
+            self._dense, self._feed = dense, feed
+            self._block = self.trans[np.ix_(feed, dense)]
+            keep = ~(np.isin(cols, dense) & np.isin(rows, feed))
+            cols, rows = cols[keep], rows[keep]
+        else:
+            self._dense = self._feed = np.zeros(0, dtype=np.int64)
+            self._block = np.zeros((0, 0))
+        # A column without a sparse entry (the opening rest; a column of the block alone)
+        # gets one -inf entry, so every column has a segment.
+        lonely = np.setdiff1d(np.arange(n), cols)
         with np.errstate(divide="ignore"):
             log_a = np.log(self.trans[rows, cols])
         order = np.argsort(np.concatenate([cols, lonely]), kind="stable")
@@ -65,7 +88,7 @@ class ForwardFilter:
         self._rows = rows
         self._log_a = np.concatenate([log_a, np.full(lonely.size, -np.inf)])[order]
         self._starts = np.flatnonzero(np.concatenate([[True], cols[1:] != cols[:-1]]))
-        self._col = cols
+        self._seg = np.cumsum(np.concatenate([[0], (cols[1:] != cols[:-1]).astype(np.int64)]))
         self.log_alpha: np.ndarray | None = None
         self.t = 0
 
@@ -74,12 +97,20 @@ class ForwardFilter:
         if self.log_alpha is None:
             self.log_alpha = self.log_start + log_b
         else:
-            vals = self.log_alpha[self._rows] + self._log_a
+            la = self.log_alpha
+            vals = la[self._rows] + self._log_a
             top = np.maximum.reduceat(vals, self._starts)
             top = np.where(np.isfinite(top), top, 0.0)
-            sums = np.add.reduceat(np.exp(vals - top[self._col]), self._starts)
+            sums = np.add.reduceat(np.exp(vals - top[self._seg]), self._starts)
             with np.errstate(divide="ignore"):
-                self.log_alpha = top + np.log(sums) + log_b
+                out = top + np.log(sums)
+                if self._dense.size:
+                    a = la[self._feed]
+                    m = float(np.max(a))
+                    if np.isfinite(m):
+                        d = self._dense
+                        out[d] = np.logaddexp(out[d], m + np.log(np.exp(a - m) @ self._block))
+            self.log_alpha = out + log_b
             if not np.isfinite(np.max(self.log_alpha)):
                 raise HMMError(f"forward recursion: every state has zero probability at {self.t}")
         self.t += 1
