@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import pytest
-
 from workcell.demo import run_demo
 from workcell.recording.reader import load_recording
 
@@ -20,13 +18,6 @@ KNOT_PHASES = [
 ]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "knot2 winds past its bar but ties a knot on 1 of seeds 0-3 (Dec 2026): the tight "
-        "loops ride up the withdrawing jaws instead of sliding onto the tail"
-    ),
-)
 def test_knot2_demo_ties_a_knot_with_phases_in_order(tmp_path) -> None:
     result = run_demo("knot2", 0, tmp_path)
     assert result.metrics["winding_turns"] >= 1.5

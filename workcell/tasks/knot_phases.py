@@ -1,5 +1,5 @@
-"""The instrument tie after the winding: the wound jaws take the tail, draw it through the loops,
-and both instruments pull the knot tight and let go.
+"""The instrument tie after the winding: the wound jaws take the tail, the holder strips the loops
+off them onto it, and both instruments pull the knot tight and let go.
 
 The thread is wound around the `wound` arm's jaws, pressed on the pad and pointing down, and
 held near its free end by the `holder` arm. The holder lays the tail on the pad, turned across
@@ -7,12 +7,18 @@ its strand to the loops; the wound arm slides along the pad (pressed, so the loo
 off its jaw ends) to just beyond the tail's end, turned across it, and opens. Then, as a
 surgeon watching the monitor would, it servos: the wound arm turns its open jaws across the
 tail (which swings as it is pushed) and the holder moves the tail so its last-but-one bead is
-on the jaw axis, a few times; the wound arm closes, and tries again if it holds no bead. Turns
-of the wound arm take the shorter way modulo half a turn (the jaws are symmetric) that keeps
-its roll joint off its limit: a long clockwise turn there once hit the limit and threw the
-jaws off the pad, shedding the loops. The holder lets go and takes the standing strand
-(stitch side) next to the loops, drawing it away low, while the wound arm withdraws along its
-jaw axis so the loops slide off the jaw ends onto the tail; then both pull apart at a held
+on the jaw axis, a few times; the holder lifts the tail a little up the open jaws and the
+wound arm closes, and tries again if it holds no bead. Turns of the wound arm take the shorter
+way modulo half a turn (the jaws are symmetric) that keeps its roll joint off its limit: a long
+clockwise turn there once hit the limit and threw the jaws off the pad, shedding the loops.
+
+The loops, wound tight, grip the jaws: a coil of two turns on the jaws' polished backs
+(friction 0.2) holds about e^(0.2 * 4 pi) = 12 times the pull on its ends, so neither pulling
+the standing strand nor backing the jaws out slides it off; it rides up the jaws. So the holder
+lets go of the tail, holds its open jaws level across the wound jaws just above the loops, the
+tail in the slot between its two jaws, and the wound arm backs out upward through that slot: the
+loops are stripped off the jaw ends onto the tail, which passes the slot untouched. The holder
+then takes the standing strand (stitch side) beside the knot and both pull apart at a held
 force and let go. World frame, metres, seconds, newtons, radians.
 """
 
@@ -23,9 +29,25 @@ from collections.abc import Iterator
 import numpy as np
 
 from workcell.kinematics import inverse
-from workcell.tasks.motions import CLOSE_TIME, GRASP_HEIGHT, OPEN_TIME, hold, jaws_down, move
+from workcell.tasks.motions import (
+    CLOSE_TIME,
+    GRASP_HEIGHT,
+    OPEN_TIME,
+    hold,
+    jaws_down,
+    move,
+    turn_down,
+)
 from workcell.tasks.operator import Phase, TaskContext
-from workcell.thread_monitor import JAW_LENGTH, held_beads, jaw_frames, winding_axis
+from workcell.thread_monitor import (
+    JAW_LENGTH,
+    JAW_PIVOT,
+    held_beads,
+    jaw_frames,
+    jaw_winding,
+    winding_axis,
+)
+from workcell.workcell import quat_to_mat
 
 TAIL_TURN = -np.pi / 2  # rad, the holder's turn laying the tail down (clockwise: unwinds roll)
 BEYOND_END = 0.0025  # m from the tail's end to the wound jaw axis before the tail goes in
@@ -34,11 +56,22 @@ SLIDE_IN = 0.0035  # m the holder draws the tail back after a missed grasp
 TAIL_TRIES = 3  # grasps of the tail before giving up
 PUSH_STEPS = 3  # corrections of the tail's place between the open jaws
 TAIL_BEADS = 3  # beads at the end of the thread that give the tail's direction
+TAIL_LIFT = 0.004  # m the holder raises the tail up the open wound jaws before they close: a
+#   bead squeezed at the very jaw ends is swept out by the loops as they are stripped over it
 RISE = 0.008  # m the holder rises after letting go
 LOOP_RADIUS = 0.004  # m from the jaw axis within which a node belongs to the loops
-STANDING_GRASP_GAP = 5  # beads between the loops and the holder's grasp of the standing strand
-STANDING_PULL = 0.006  # m the holder draws the standing strand away along the pad
-WITHDRAW = 0.020  # m the wound arm backs out along its jaw axis
+FORK_AT = 0.0035  # m from the holder's jaw pivot to the wound jaw axis: there the open jaws
+#   leave a slot about 2.5 mm wide, wide enough for the held tail, too narrow for the loops
+FORK_CLEAR = 0.0022  # m from the top of the loops up to the fork's axis (jaw half-thickness)
+FORK_APPROACH = 0.012  # m the fork slides in along its jaws to reach across the wound jaws
+FORK_TILTS = (0.0, 0.35, 0.7, 1.0)  # rad below level, tried in turn if the fork cannot be level
+STRIP = 0.018  # m the wound arm backs out through the fork (loops start up to 12 mm up its jaws)
+STRIP_STEP = 0.003  # m further, each time the loops are still on the jaws after backing out
+STRIP_MORE = 4  # such steps at most
+STRIPPED_TURNS = 0.5  # turns around the jaws below which the loops are off them
+STANDING_NEAR = 0.006  # m (horizontal) from the wound jaw axis within which the thread is knot
+STANDING_FAR = 0.010  # m: the holder takes the standing strand at least this far from the knot
+STANDING_TRIES = 2  # grasps of the standing strand before tightening with what it holds
 TIGHTEN_FORCE = 1.5  # N, each instrument's pull while the knot closes
 TIGHTEN_GAIN = 0.004  # m/(N s), integral gain of the force loop (the servo sags under load)
 TIGHTEN_TIME = 1.2  # s the force is held
@@ -121,9 +154,15 @@ def loop_beads(ctx: TaskContext, arm: str) -> np.ndarray:
     return np.flatnonzero(near[1:]) + 1
 
 
-def _holds(ctx: TaskContext, arm: str) -> bool:
+def _held(ctx: TaskContext, arm: str) -> list[int]:
+    """Indices (1..N) of the beads between `arm`'s jaws."""
     beads = ctx.layout.nodes(ctx.workcell)[1:]
-    return bool(len(held_beads(beads, jaw_frames(ctx.workcell, arm)[0], ctx.layout.radius)))
+    jaw = jaw_frames(ctx.workcell, arm)[0]
+    return [int(b) + 1 for b in held_beads(beads, jaw, ctx.layout.radius)]
+
+
+def _holds(ctx: TaskContext, arm: str) -> bool:
+    return bool(_held(ctx, arm))
 
 
 def _tail_line(ctx: TaskContext) -> tuple[np.ndarray, np.ndarray]:
@@ -142,6 +181,7 @@ def grasp_tail(holder: str, wound: str) -> Phase:
         held = ctx.targets[holder]
         down = held.position.copy()
         down[2] = BEAD_ON_PAD + GRASP_HEIGHT
+        ctx.notes["tail_bead"] = min(_held(ctx, holder), default=ctx.layout.segments - 4)
         yield from turn_to(ctx, holder, down, _yaw_of(held.rotation) + TAIL_TURN, 0.8)
         pressed_z = float(ctx.targets[wound].position[2])
         for k in range(AIMS):
@@ -164,39 +204,104 @@ def grasp_tail(holder: str, wound: str) -> Phase:
                 miss -= (miss @ z) * z
                 miss[2] = 0.0
                 yield from move(ctx, holder, held.position + miss, None, 0.35)
+            yield from move(ctx, holder, held.position + [0.0, 0.0, TAIL_LIFT], None, 0.3)
             yield from hold(ctx, 1.5 * CLOSE_TIME / ctx.time_scale, grip={wound: True})
             if _holds(ctx, wound):
                 break
+            yield from move(ctx, holder, held.position - [0.0, 0.0, TAIL_LIFT], None, 0.3)
             yield from move(ctx, holder, held.position - SLIDE_IN * _tail_line(ctx)[1], None, 0.3)
         ctx.notes["tail_held"] = float(_holds(ctx, wound))
 
     return phase
 
 
+def _fork_pose(
+    ctx: TaskContext, holder: str, wound: str, crossing: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The holder's tip position (3,) m and world-from-tip rotation (3, 3) that hold its open
+    jaws across the wound jaws at `crossing` (a point of their axis, m), the slot between them
+    along the tail the wound jaws hold: level if the holder's wrist allows it, pointing along
+    the tail's long side if it can, tilted down (FORK_TILTS) if it must. None if unreachable."""
+    w = ctx.workcell
+    across = quat_to_mat(w.tip_pose(wound)[1])[:, 0]  # the held thread lies along this axis
+    across[2] = 0.0
+    across /= np.linalg.norm(across)
+    nodes = ctx.layout.nodes(w)
+    grasp = max(_held(ctx, wound), default=ctx.layout.segments - 1)
+    if (nodes[max(grasp - 2, 1)] - nodes[grasp]) @ across < 0:
+        across = -across
+    side = np.array([-across[1], across[0], 0.0])
+    roll = float(w.joint_positions(holder)[3])
+    for tilt in FORK_TILTS:
+        for sign in (1.0, -1.0):
+            z = sign * np.cos(tilt) * across - np.array([0.0, 0.0, np.sin(tilt)])
+            rotation = np.column_stack([np.cross(side, z), side, z])
+            tip = crossing + (JAW_PIVOT - FORK_AT) * z
+            if not inverse(w.geometry[holder], tip, rotation, previous_roll=roll).limited:
+                ctx.notes["fork_tilt"], ctx.notes["fork_sign"] = tilt, sign
+                return tip, rotation
+    return None
+
+
+def _standing_bead(ctx: TaskContext, wound: str) -> int:
+    """The bead on the stitch side of the knot, STANDING_FAR m from it (horizontally)."""
+    nodes = ctx.layout.nodes(ctx.workcell)
+    pivot = winding_axis(ctx.workcell, wound)[0]
+    distance = np.linalg.norm((nodes - pivot)[:, :2], axis=1)
+    tail = int(ctx.notes.get("tail_bead", ctx.layout.segments - 4))
+    near = np.flatnonzero(distance[:tail] < STANDING_NEAR)
+    knot = int(near[0]) if len(near) else tail // 2
+    far = np.flatnonzero(distance[:knot] > STANDING_FAR)
+    return max(1, int(far[-1])) if len(far) else max(1, knot - 5)
+
+
 def pull_through(holder: str, wound: str) -> Phase:
-    """The holder lets go of the tail and takes the standing strand next to the loops, drawing
-    it away along the pad; the wound arm backs out of the loops along its jaw axis, so they
-    slide off its jaw ends onto the tail it holds."""
+    """The holder lets go of the tail and holds its open jaws level across the wound jaws just
+    above the loops, the held tail in the slot between them; the wound arm backs out through
+    the slot, so the loops are stripped off its jaw ends onto the tail. Then the holder takes
+    the standing strand beside the knot."""
 
     def phase(ctx: TaskContext) -> Iterator[None]:
         yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={holder: False})
         yield from move(ctx, holder, ctx.targets[holder].position + [0.0, 0.0, RISE], None, 0.6)
-        loops = loop_beads(ctx, wound)
-        bead = max(1, int(loops[0]) - STANDING_GRASP_GAP) if len(loops) else 40
+        pivot, z = winding_axis(ctx.workcell, wound)
         nodes = ctx.layout.nodes(ctx.workcell)
-        yaw = _heading(nodes[bead - 1] - nodes[bead + 1])
-        p = ctx.bead_position(bead)
-        yield from turn_to(ctx, holder, p + [0.0, 0.0, ABOVE_BEAD], yaw, 0.7)
-        p = ctx.bead_position(bead)
-        yield from move(ctx, holder, p + [0.0, 0.0, GRASP_HEIGHT], jaws_down(yaw), 0.35)
-        yield from hold(ctx, CLOSE_TIME / ctx.time_scale, grip={holder: True})
-        away = ctx.bead_position(bead) - winding_axis(ctx.workcell, wound)[0]
-        away[2] = 0.0
-        away /= max(float(np.linalg.norm(away)), 1e-9)
-        yield from move(ctx, holder, ctx.targets[holder].position + STANDING_PULL * away, None, 0.8)
+        tail = int(ctx.notes.get("tail_bead", ctx.layout.segments - 4))
+        coil = [b for b in loop_beads(ctx, wound) if b < tail]
+        top = float(nodes[coil, 2].max()) if coil else pivot[2]
+        crossing = pivot + (top + FORK_CLEAR - pivot[2]) / z[2] * z
+        fork = _fork_pose(ctx, holder, wound, crossing)
+        ctx.notes["fork_reached"] = float(fork is not None)
         axis = ctx.targets[wound].rotation[:, 2]
-        yield from move(ctx, wound, ctx.targets[wound].position - WITHDRAW * axis, None, 3.2)
-        ctx.notes["standing_bead"] = bead
+        if fork is not None:
+            tip, rotation = fork
+            out = tip - FORK_APPROACH * rotation[:, 2]
+            yield from move(ctx, holder, out + [0.0, 0.0, ABOVE_BEAD], rotation, 1.0)
+            yield from move(ctx, holder, out, rotation, 0.4)
+            yield from move(ctx, holder, tip, rotation, 0.6)
+            yield from move(ctx, wound, ctx.targets[wound].position - STRIP * axis, None, 2.5)
+            for _ in range(STRIP_MORE):  # the loops may hold the jaws back: watch and go on
+                if abs(jaw_winding(ctx.workcell, wound, ctx.layout)) < STRIPPED_TURNS:
+                    break
+                back = ctx.targets[wound].position - STRIP_STEP * axis
+                yield from move(ctx, wound, back, None, 0.5)
+            yield from move(ctx, holder, out + [0.0, 0.0, ABOVE_BEAD], rotation, 0.8)
+        else:  # the loops would ride up: back out anyway, the tie fails visibly
+            yield from move(ctx, wound, ctx.targets[wound].position - STRIP * axis, None, 2.5)
+        for _ in range(STANDING_TRIES):
+            bead = _standing_bead(ctx, wound)
+            nodes = ctx.layout.nodes(ctx.workcell)
+            yaw = _heading(nodes[bead - 1] - nodes[bead + 1])
+            p = ctx.bead_position(bead)
+            # blended from the fork's pose, not a jump of the target to jaws down
+            yield from turn_down(ctx, holder, p + [0.0, 0.0, ABOVE_BEAD], (yaw, yaw), 0.9)
+            p = ctx.bead_position(bead)
+            yield from move(ctx, holder, p + [0.0, 0.0, GRASP_HEIGHT], jaws_down(yaw), 0.35)
+            yield from hold(ctx, CLOSE_TIME / ctx.time_scale, grip={holder: True})
+            ctx.notes["standing_bead"] = bead
+            if _holds(ctx, holder):
+                break
+            yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={holder: False})
 
     return phase
 
