@@ -17,8 +17,9 @@ stripped). The scripted labels of the unstripped recordings are read here, for e
   ends (1.4 turns) while knot2 keeps winding (2.1). Divergence: a knot1 demo's wind end; for a
   knot2 demo, its wind start plus the mean wind duration of the training knot1 demos. Lag =
   unambiguous time (`Recognition.unambiguous_at_s`) minus divergence: the bar wants
-  0 <= lag <= `LAG_BAR_S`. `first_sure` is the first time the on-line posterior reached the
-  threshold at all (it may have left it again).
+  0 <= lag <= `LAG_BAR_S`; no lag when the recording never became unambiguous or became so
+  for the wrong skill. `first_sure` is the first time the on-line posterior of the right skill
+  reached the threshold at all (it may have left it again).
 
 Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4]
        [--tasks handover,handover_back,knot1,knot2] [--save LIB | --load LIB]
@@ -141,10 +142,13 @@ def evaluate(
         div = wind["end_s"] if labels["skill"] == "knot1" else wind["start_s"] + knot1_wind
         col = r.skill_names.index(labels["skill"])
         sure = np.flatnonzero(r.trace[:, col] >= UNAMBIGUOUS_P)
+        right_skill = r.skills[0][0] == labels["skill"]
         out.update(
             divergence_s=div,
             first_sure_s=float(r.t[sure[0]]) if len(sure) else None,
-            lag_s=None if r.unambiguous_at_s is None else r.unambiguous_at_s - div,
+            lag_s=None
+            if r.unambiguous_at_s is None or not right_skill
+            else r.unambiguous_at_s - div,
         )
     return out
 

@@ -73,6 +73,7 @@ def test_streaming_forward_equals_hmmlearn_on_the_same_prefix(learned):
             }
         )
     assert rec.t_obs == n // 10
+    assert any(f._dense.size for f in rec.filters.values())  # the dense exit block is used
     for (skill, arm), f in rec.filters.items():
         tr = demo.arms[arm]
         o = arm_observations(demo.t[:n], tr.pos[:n], tr.quat[:n], tr.force[:n], tr.grip[:n])
