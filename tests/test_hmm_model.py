@@ -56,6 +56,9 @@ def test_learned_demonstrations_are_recognized_as_their_skill(learned):
         assert r.skills[0][0] == name.rsplit("_seed", 1)[0], (name, r.skills)
         assert r.skills[0][1] > 0.9
         assert abs(sum(q for _, q in r.skills) - 1.0) < 1e-9
+        assert abs(sum(q for _, q in r.word_skills) - 1.0) < 1e-9
+        assert set(r.word_log_scores) == set(model.skills)
+        assert all(np.isfinite(v) for v in r.word_log_scores.values())
         starts = [p.start_s for p in r.primitives]
         assert starts == sorted(starts) and all(p.end_s > p.start_s for p in r.primitives)
 

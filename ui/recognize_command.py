@@ -127,6 +127,8 @@ def _recognize(args: argparse.Namespace) -> int:
     print("skills:")
     for k, q in result.skills:
         print(f"  {k:16s} {q:.3f}")
+    words = ", ".join(f"{k} {q:.3f}" for k, q in result.word_skills)
+    print(f"word models (forward filters): {words}")
     when = result.unambiguous_at_s
     best = result.skills[0][0]
     print("unambiguous: never" if when is None else f"unambiguous at {when:.2f} s: {best}")

@@ -3,8 +3,10 @@
 - Primitives: per arm, Viterbi over the pooled composite (every character joined by the
   primitive transition model of all skills), finished recordings weighted by the end
   probabilities; the runs of the path are the primitives with their boundaries.
-- Skills: the streaming filters (`learning/hmm/streaming.py`) run over the observations; the
-  ranking is their posterior at the end with the end probabilities.
+- Skills: the streaming recognizer (`learning/hmm/streaming.py`) runs over the observations;
+  the ranking is the dictionary's match of the whole recognized sequence at the end. Beside it:
+  the skill composites' forward posterior (`word_skills`) and the word models' scores of the
+  decoded runs (`word_log_scores`).
 - Unambiguous time: the earliest observation time from which the on-line posterior's best skill
   is the final one with probability >= `UNAMBIGUOUS_P` at every later observation (None if the
   final best skill never stays that sure).
@@ -21,7 +23,7 @@ from learning.hmm.composite import runs_of, viterbi
 from learning.hmm.features import arm_observations
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.streaming import EVIDENCE_WEIGHT, UNAMBIGUOUS_P, StreamingRecognizer
-from learning.hmm.words import REST
+from learning.hmm.words import REST, Run
 
 if TYPE_CHECKING:
     from learning.library import Demonstration
@@ -48,6 +50,9 @@ class Recognition:
         t: (T,) observation times, s.
         trace: (T, K) on-line skill posteriors, columns in `skill_names` order.
         skill_names: the K skills.
+        word_skills: (skill, probability) of the skill composites' forward filters (first-order
+            word models, with end probabilities), best first.
+        word_log_scores: skill -> log P(decoded runs | its word models), best first.
     """
 
     primitives: list[PrimitiveSpan]
@@ -56,6 +61,8 @@ class Recognition:
     t: np.ndarray
     trace: np.ndarray
     skill_names: list[str]
+    word_skills: list[tuple[str, float]]
+    word_log_scores: dict[str, float]
 
     def to_json(self) -> dict[str, object]:
         """The `workcell recognize --json` contract."""
@@ -68,9 +75,11 @@ class Recognition:
         }
 
 
-def decode_primitives(model: HierarchicalModel, demo: Demonstration) -> list[PrimitiveSpan]:
-    """Viterbi decoding of both arms into primitive spans, ordered by start."""
-    spans = []
+def decode_runs(
+    model: HierarchicalModel, demo: Demonstration
+) -> dict[str, tuple[np.ndarray, list[Run]]]:
+    """Arm -> (observation times (T,) s, runs of the Viterbi path over the pooled composite)."""
+    out = {}
     for arm in model.arms:
         a = demo.arms[arm]
         o = arm_observations(demo.t, a.pos, a.quat, a.force, a.grip)
@@ -78,11 +87,35 @@ def decode_primitives(model: HierarchicalModel, demo: Demonstration) -> list[Pri
             continue
         c = model.composite(None, arm)
         log_b = model.table.log_densities(o.x)[:, c.rows]
-        for r in runs_of(c, viterbi(c, log_b)):
+        out[arm] = (o.t, runs_of(c, viterbi(c, log_b)))
+    return out
+
+
+def _spans(
+    demo: Demonstration, decoded: dict[str, tuple[np.ndarray, list[Run]]]
+) -> list[PrimitiveSpan]:
+    spans = []
+    for arm, (t, runs) in decoded.items():
+        for r in runs:
             if r.symbol != REST:
-                t0 = float(demo.t[0] if r.start == 0 else o.t[r.start - 1])
-                spans.append(PrimitiveSpan(r.symbol, arm, t0, float(o.t[r.end - 1])))
+                t0 = float(demo.t[0] if r.start == 0 else t[r.start - 1])
+                spans.append(PrimitiveSpan(r.symbol, arm, t0, float(t[r.end - 1])))
     return sorted(spans, key=lambda s: (s.start_s, s.arm))
+
+
+def decode_primitives(model: HierarchicalModel, demo: Demonstration) -> list[PrimitiveSpan]:
+    """Viterbi decoding of both arms into primitive spans, ordered by start."""
+    return _spans(demo, decode_runs(model, demo))
+
+
+def word_scores(model: HierarchicalModel, runs: dict[str, list[Run]]) -> dict[str, float]:
+    """Skill -> sum over arms of its word model's log P(decoded runs), transitions and
+    durations, best first."""
+    out = {
+        k: float(sum(w[a].log_score(r) for a, r in runs.items() if a in w))
+        for k, w in model.words.items()
+    }
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
 
 
 def unambiguous_time(t: np.ndarray, trace: np.ndarray, best: int) -> float | None:
@@ -114,16 +147,20 @@ def recognize(
         trace[i] = [post[k] for k in names]
     rec.finish()
     final = rec.skill_posterior(finished=True)
+    words = rec.word_posterior(finished=True)
+    decoded = decode_runs(model, demo)
     t = obs[rec.arms[0]].t[:n]
     best = names.index(next(iter(final)))
     trace_final = trace.copy()
     if n:
         trace_final[-1] = [final[k] for k in names]
     return Recognition(
-        primitives=decode_primitives(model, demo),
+        primitives=_spans(demo, decoded),
         skills=list(final.items()),
         unambiguous_at_s=unambiguous_time(t, trace_final, best),
         t=t,
         trace=trace_final,
         skill_names=names,
+        word_skills=list(words.items()),
+        word_log_scores=word_scores(model, {a: r for a, (_, r) in decoded.items()}),
     )

@@ -7,10 +7,12 @@ filter advances by one step (`learning/hmm/forward.py`):
 - one filter per (skill, arm) on the skill's composite: log P(o_1..o_t | skill, arm);
 - one filter per arm on the pooled composite: the primitive posterior P(primitive_t | o_1..o_t).
 
-Skill posterior: P(k | o) proportional to exp(w sum over arms of log P(o_arm | k)), uniform prior;
-`finished=True` adds each composite's end probabilities (the recording is over). w is
-`EVIDENCE_WEIGHT`: observations 20 ms apart are far from independent, and the plain product
-overstates the evidence (w = 1 would be the textbook HMM posterior).
+Primitives are recognized when their run on the pooled filter is over, and pushed to the
+dictionary's `PrefixMatcher`, whose ranking is the skill posterior (`skill_posterior`). The skill
+filters give a second one, `word_posterior`: P(k | o) proportional to exp(w sum over arms of
+log P(o_arm | k)), uniform prior, `finished=True` adding each composite's end probabilities.
+w is `EVIDENCE_WEIGHT`, 1 (the textbook posterior; 0.1, for observations 20 ms apart being far
+from independent, was tried while the filters ranked the skills and did worse).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from learning.hmm.forward import ForwardFilter
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.words import REST
 
-EVIDENCE_WEIGHT = 1.0
+EVIDENCE_WEIGHT = 1.0  # weight of the log-likelihoods in `word_posterior`
 UNAMBIGUOUS_P = 0.95  # the best skill's posterior at which the match is unambiguous
 MIN_TOKEN_OBS = 5  # observations a primitive must lead the pooled filter to count as recognized
 
