@@ -19,7 +19,10 @@ lets go of the tail, holds its open jaws level across the wound jaws just above 
 tail in the slot between its two jaws, and the wound arm backs out upward through that slot: the
 loops are stripped off the jaw ends onto the tail, which passes the slot untouched. The holder
 then takes the standing strand (stitch side) beside the knot and both pull apart at a held
-force and let go. World frame, metres, seconds, newtons, radians.
+force and let go. Each phase names its motions (`ctx.step`: lay_tail, line_up, grasp,
+slide_in; let_go_tail, fork, strip, unfork, take_standing; lower, pull), the ground truth the
+segmentation and discovery benches score against. World frame, metres, seconds, newtons,
+radians.
 """
 
 from __future__ import annotations
@@ -182,8 +185,10 @@ def grasp_tail(holder: str, wound: str) -> Phase:
         down = held.position.copy()
         down[2] = BEAD_ON_PAD + GRASP_HEIGHT
         ctx.notes["tail_bead"] = min(_held(ctx, holder), default=ctx.layout.segments - 4)
+        ctx.step("lay_tail")
         yield from turn_to(ctx, holder, down, _yaw_of(held.rotation) + TAIL_TURN, 0.8)
         pressed_z = float(ctx.targets[wound].position[2])
+        ctx.step("line_up")
         for k in range(AIMS):
             end, d = _tail_line(ctx)
             goal = np.r_[(end + BEYOND_END * d)[:2], pressed_z]
@@ -191,6 +196,7 @@ def grasp_tail(holder: str, wound: str) -> Phase:
             turn = _free_turn(ctx, wound, goal, _half_turn(_heading(d) - yaw))
             yield from turn_by(ctx, wound, goal, turn, 1.5 if k == 0 else 0.6)
         for _ in range(TAIL_TRIES):
+            ctx.step("grasp")  # open, aim the tail between the jaws, close (as any grasp)
             yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={wound: False})
             for _ in range(PUSH_STEPS):
                 # keep the open jaws across the tail, which swings as it is pushed
@@ -208,6 +214,7 @@ def grasp_tail(holder: str, wound: str) -> Phase:
             yield from hold(ctx, 1.5 * CLOSE_TIME / ctx.time_scale, grip={wound: True})
             if _holds(ctx, wound):
                 break
+            ctx.step("slide_in")
             yield from move(ctx, holder, held.position - [0.0, 0.0, TAIL_LIFT], None, 0.3)
             yield from move(ctx, holder, held.position - SLIDE_IN * _tail_line(ctx)[1], None, 0.3)
         ctx.notes["tail_held"] = float(_holds(ctx, wound))
@@ -262,6 +269,7 @@ def pull_through(holder: str, wound: str) -> Phase:
     the standing strand beside the knot."""
 
     def phase(ctx: TaskContext) -> Iterator[None]:
+        ctx.step("let_go_tail")
         yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={holder: False})
         yield from move(ctx, holder, ctx.targets[holder].position + [0.0, 0.0, RISE], None, 0.6)
         pivot, z = winding_axis(ctx.workcell, wound)
@@ -276,19 +284,24 @@ def pull_through(holder: str, wound: str) -> Phase:
         if fork is not None:
             tip, rotation = fork
             out = tip - FORK_APPROACH * rotation[:, 2]
+            ctx.step("fork")
             yield from move(ctx, holder, out + [0.0, 0.0, ABOVE_BEAD], rotation, 1.0)
             yield from move(ctx, holder, out, rotation, 0.4)
             yield from move(ctx, holder, tip, rotation, 0.6)
+            ctx.step("strip")
             yield from move(ctx, wound, ctx.targets[wound].position - STRIP * axis, None, 2.5)
             for _ in range(STRIP_MORE):  # the loops may hold the jaws back: watch and go on
                 if abs(jaw_winding(ctx.workcell, wound, ctx.layout)) < STRIPPED_TURNS:
                     break
                 back = ctx.targets[wound].position - STRIP_STEP * axis
                 yield from move(ctx, wound, back, None, 0.5)
+            ctx.step("unfork")
             yield from move(ctx, holder, out + [0.0, 0.0, ABOVE_BEAD], rotation, 0.8)
         else:  # the loops would ride up: back out anyway, the tie fails visibly
+            ctx.step("strip")
             yield from move(ctx, wound, ctx.targets[wound].position - STRIP * axis, None, 2.5)
         for _ in range(STANDING_TRIES):
+            ctx.step("take_standing")
             bead = _standing_bead(ctx, wound)
             nodes = ctx.layout.nodes(ctx.workcell)
             yaw = _heading(nodes[bead - 1] - nodes[bead + 1])
@@ -319,11 +332,13 @@ def tighten(holder: str, wound: str) -> Phase:
         # the wound arm comes down to the knot's height first, so both pull along the pad
         low = b.copy()
         low[2] = a[2] + 0.004
+        ctx.step("lower")
         yield from move(ctx, wound, low, None, 0.6)
         starts = {holder: ctx.targets[holder].position.copy(), wound: low}
         signs = {holder: -1.0, wound: 1.0}
         travel = {holder: 0.0, wound: 0.0}
         forces: list[float] = []
+        ctx.step("pull")
         for k in range(round(ctx.duration(TIGHTEN_TIME) * 1000)):
             for arm in (holder, wound):
                 force = float(np.linalg.norm(w.tip_force(arm)))
