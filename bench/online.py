@@ -4,11 +4,11 @@ The model is the full one: loaded from `--library LIB` (its `LIB.hmm.npz`), or l
 from the first `--train` demonstrations per task of `--demos`. One held-out recording (default
 the last knot2 of `--demos`) is streamed sample by sample through `StreamingRecognizer.push`
 (features, emissions, every skill and arm filter, the pooled primitive filters, the dictionary
-token tracker). The baseline, in the same run, is what hmmlearn offers for on-line use: at every
-new observation, `GaussianHMM.score` of the whole prefix on every composite the recognizer
-filters; its cost grows with the prefix, so it is timed at prefixes of 1, 5 and 10 s. Both give
-the same log-likelihoods (the largest relative difference is printed). Target: under 0.2 ms per
-sample.
+token tracker), and the skill posterior is read after every observation. The baseline, in the
+same run, is what hmmlearn offers for on-line use: at every new observation,
+`GaussianHMM.score` of the whole prefix on every composite the recognizer filters; its cost
+grows with the prefix, so it is timed at prefixes of 1, 5 and 10 s. Both give the same
+log-likelihoods (the largest relative difference is printed). Target: under 0.2 ms per sample.
 
 Usage: python bench/online.py [--library LIB | --demos /work/corpus --train 8] [--file F]
 """
@@ -76,7 +76,8 @@ def main() -> None:
     t0 = time.perf_counter()
     for s in samples:
         a = time.perf_counter()
-        rec.push(s)
+        if rec.push(s):
+            rec.skill_posterior()  # what an on-line user reads after every observation
         step_times.append(time.perf_counter() - a)
     ours_s = time.perf_counter() - t0
     ours_ms = 1e3 * ours_s / len(samples)

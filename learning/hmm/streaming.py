@@ -8,8 +8,9 @@ filter advances by one step (`learning/hmm/forward.py`):
 - one filter per arm on the pooled composite: the primitive posterior P(primitive_t | o_1..o_t).
 
 Primitives are recognized when their run on the pooled filter is over, and pushed to the
-dictionary's `PrefixMatcher`, whose ranking is the skill posterior (`skill_posterior`). The skill
-filters give a second one, `word_posterior`: P(k | o) proportional to exp(w sum over arms of
+dictionary's `PrefixMatcher`; the skill posterior (`skill_posterior`) combines its edit
+distances with the skill filters' log-likelihoods. The skill filters alone give
+`word_posterior`: P(k | o) proportional to exp(w sum over arms of
 log P(o_arm | k)), uniform prior, `finished=True` adding each composite's end probabilities.
 w is `EVIDENCE_WEIGHT`, 1 (the textbook posterior; 0.1, for observations 20 ms apart being far
 from independent, was tried while the filters ranked the skills and did worse).
@@ -23,13 +24,17 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from learning.hmm.dictionary import DictionaryQuery, PrefixMatcher
+from learning.hmm.dictionary import TAU, DictionaryQuery, PrefixMatcher
 from learning.hmm.features import CausalFeatures
 from learning.hmm.forward import ForwardFilter
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.words import REST
 
 EVIDENCE_WEIGHT = 1.0  # weight of the log-likelihoods in `word_posterior`
+# Weight of the skill filters' log-likelihood beside the dictionary's edit distance in
+# `skill_posterior`, chosen on validation demonstrations (trained on seeds 0-5 of every task,
+# validated on seeds 6-7): 0 -> 5 of 8 first, 0.001-0.1 -> 6 of 8, 1 -> 8 of 8.
+WORD_WEIGHT = 1.0
 UNAMBIGUOUS_P = 0.95  # the best skill's posterior at which the match is unambiguous
 MIN_TOKEN_OBS = 5  # observations a primitive must lead the pooled filter to count as recognized
 
@@ -137,10 +142,21 @@ class StreamingRecognizer:
         return out
 
     def skill_posterior(self, *, finished: bool = False) -> dict[str, float]:
-        """Skill -> probability, best first: the dictionary's approximate match of the
-        primitives recognized so far (`PrefixMatcher`; whole entries when `finished`, after
-        `finish`)."""
-        return self.matcher.query(complete=finished)
+        """Skill -> probability, best first, proportional to exp(-d_k / TAU + WORD_WEIGHT
+        (log P(o | k) - max)): d_k the dictionary's edit distance for the primitives recognized
+        so far (`PrefixMatcher`; whole entries when `finished`, after `finish`), log P(o | k)
+        the skill filters' log-likelihood summed over the arms (with end probabilities when
+        `finished`)."""
+        d = self.matcher.distances(complete=finished)
+        ll = self.log_likelihoods(finished=finished)
+        top = max(ll.values())
+        v = np.array(
+            [-d.get(k, 0.0) / TAU + WORD_WEIGHT * self.weight * (ll[k] - top) for k in self.skills]
+        )
+        p = np.exp(v - np.max(v))
+        p /= p.sum()
+        order = np.argsort(-p, kind="stable")
+        return {self.skills[i]: float(p[i]) for i in order}
 
     def word_posterior(self, *, finished: bool = False) -> dict[str, float]:
         """Skill -> posterior of the skill composites' forward filters (first-order word
