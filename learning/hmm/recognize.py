@@ -4,8 +4,9 @@
   primitive transition model of all skills), finished recordings weighted by the end
   probabilities; the runs of the path are the primitives with their boundaries.
 - Skills: the streaming recognizer (`learning/hmm/streaming.py`) runs over the observations;
-  the ranking is the dictionary's match of the whole recognized sequence at the end. Beside it:
-  the skill composites' forward posterior (`word_skills`) and the word models' scores of the
+  the ranking is its skill posterior at the end (the dictionary's match of the whole
+  recognized sequence with the skill filters' likelihoods, end probabilities included). Beside
+  it: the skill filters' posterior alone (`word_skills`) and the word models' scores of the
   decoded runs (`word_log_scores`).
 - Unambiguous time: the earliest observation time from which the on-line posterior's best skill
   is the final one with probability >= `UNAMBIGUOUS_P` at every later observation (None if the

@@ -160,7 +160,7 @@ class StreamingRecognizer:
 
     def word_posterior(self, *, finished: bool = False) -> dict[str, float]:
         """Skill -> posterior of the skill composites' forward filters (first-order word
-        models), best first; shown beside the dictionary's ranking."""
+        models) alone, best first."""
         ll = self.log_likelihoods(finished=finished)
         v = self.weight * np.array([ll[k] for k in self.skills])
         p = np.exp(v - np.max(v))
