@@ -137,8 +137,8 @@ def evaluate(
         "wall_s": wall,
         "duration_s": float(t[-1] - t[0]),
     }
-    if labels["skill"] in ("knot1", "knot2"):
-        wind = next(ph for ph in labels["phases"] if ph["name"] == "wind")
+    wind = next((ph for ph in labels["phases"] if ph["name"] == "wind"), None)
+    if labels["skill"] in ("knot1", "knot2") and wind is not None:
         div = wind["end_s"] if labels["skill"] == "knot1" else wind["start_s"] + knot1_wind
         col = r.skill_names.index(labels["skill"])
         sure = np.flatnonzero(r.trace[:, col] >= UNAMBIGUOUS_P)
