@@ -53,12 +53,13 @@ LAG_BAR_S = 1.0  # s, "as soon as they diverge": unambiguous at most this long a
 
 
 def reference_segments(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, str]]:
-    """(arm, t0, t1, symbol) of the held-out segments the library matches (nothing learned)."""
+    """(arm, t0, t1, symbol) of the held-out runs the library matches, as `Library.learn` would
+    decompose the demonstration (`Library.decompose`; nothing learned)."""
     out = []
-    for seg in lib.segments(demo):
-        p, d = lib.best_match(seg)
-        if p is not None and d <= lib.config.threshold_scale * p.threshold():
-            out.append((seg.source[1], seg.source[2], seg.source[3], symbol(p.id)))
+    for run in lib.decompose(demo):
+        if run.primitive is not None:
+            src = run.segment.source
+            out.append((src[1], src[2], src[3], symbol(run.primitive)))
     return out
 
 

@@ -138,3 +138,23 @@ def test_model_file_round_trip_loses_nothing(learned, tmp_path):
     np.savez(tmp_path / "newer.npz", **arrays)
     with pytest.raises(store.ModelFormatError, match="newer"):
         store.load(tmp_path / "newer.npz")
+
+
+def test_a_run_the_library_joined_is_one_character_in_the_word_sequence() -> None:
+    """The library joins the two pieces of a stopped arc into one instance of the arc
+    primitive; the model must label that whole span with the arc's symbol (it looked the
+    pieces up by their own spans, found no primitive and called the motion rest)."""
+    from test_library import motions, stopped_arc_demo, synthetic_demo
+
+    from learning.hmm.model import symbol
+
+    lib, model = Library(), HierarchicalModel()
+    for i in range(3):
+        model.learn(synthetic_demo(f"d{i}", "reach", ["arc"], seed=i), lib)
+    demo = stopped_arc_demo()
+    model.learn(demo, lib)
+    (arc,) = motions(lib)
+    runs = model.sequences[demo.name]["left"]
+    obs_t = model.demos[demo.name].obs["left"].t
+    arc_s = sum(obs_t[r.end - 1] - obs_t[r.start] for r in runs if r.symbol == symbol(arc.id))
+    assert arc_s > 1.0  # the whole move, stop included (about 1.3 s), not rest

@@ -168,6 +168,20 @@ def test_primitive_with_two_clusters_splits() -> None:
     assert all(np.ptp(e) < 0.2 for e in ext)
 
 
+def stopped_arc_demo(name: str = "s", seed: int = 7) -> Demonstration:
+    """A synthetic arc demo that stops for 0.3 s half-way through its move."""
+    stopped = synthetic_demo(name, "reach", ["arc"], seed=seed)
+    arm = stopped.arms["left"]
+    mid = int((DWELL_S + 0.5) * RATE_HZ)  # the move runs from DWELL_S for about 1 s
+    n_stop = int(0.3 * RATE_HZ)
+
+    def stop(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([x[:mid], np.repeat(x[mid : mid + 1], n_stop, axis=0), x[mid:]])
+
+    track = ArmTrack(stop(arm.pos), stop(arm.quat), stop(arm.force), stop(arm.grip))
+    return Demonstration(name, "reach", np.arange(len(track.pos)) / RATE_HZ, {"left": track})
+
+
 def test_decompose_joins_pieces_that_a_stop_split() -> None:
     """Arcs learned whole; a later arc stops for 0.3 s half-way, so the boundaries cut it in
     two. Alone neither piece matches the arc primitive; decompose joins them into one run that
@@ -176,19 +190,7 @@ def test_decompose_joins_pieces_that_a_stop_split() -> None:
     for i in range(3):
         lib.learn(synthetic_demo(f"d{i}", "reach", ["arc"], seed=i))
     (arc,) = motions(lib)
-    stopped = synthetic_demo("s", "reach", ["arc"], seed=7)
-    arm = stopped.arms["left"]
-    t = stopped.t
-    # insert a 0.3 s stop at the middle of the move (which runs from DWELL_S for about 1 s)
-    mid = int((DWELL_S + 0.5) * RATE_HZ)
-    n_stop = int(0.3 * RATE_HZ)
-
-    def stop(x: np.ndarray) -> np.ndarray:
-        return np.concatenate([x[:mid], np.repeat(x[mid : mid + 1], n_stop, axis=0), x[mid:]])
-
-    track = ArmTrack(stop(arm.pos), stop(arm.quat), stop(arm.force), stop(arm.grip))
-    demo = Demonstration("s", "reach", np.arange(len(track.pos)) / RATE_HZ, {"left": track})
-    assert t.size + n_stop == track.pos.shape[0]
+    demo = stopped_arc_demo()
     pieces = [s for s in lib.segments(demo) if not s.still]
     assert len(pieces) == 2
     assert all(lib.best_match(s)[1] > arc.threshold() for s in pieces)

@@ -2,8 +2,8 @@
 
 `HierarchicalModel.observe(demo, library)` runs after `library.learn(demo)` (`learn` does both):
 
-1. the demonstration's observations (`learning/hmm/features.py`) and its segments
-   (`Library.segments`) are kept, so later refits need no recording;
+1. the demonstration's observations (`learning/hmm/features.py`) and its segments (the
+   sources of the library's instances from it) are kept, so later refits need no recording;
 2. each primitive's instances (`Primitive.instances`, found by `Segment.source`) give the
    observation slices its character HMM is fitted on; a character is refitted only when its
    instance set changed (a new instance, a fuse, a split), dropped when its primitive was pruned;
@@ -53,6 +53,25 @@ class DemoRecord:
     segments: tuple[tuple[str, float, float], ...]
 
 
+def _learned_segments(
+    library: Library, demo: Demonstration
+) -> tuple[tuple[str, float, float], ...]:
+    """(arm, t0 s, t1 s) of the segments the library took from `demo`: its instances' sources
+    (`Library.learn` may join pieces into one run, so these are not always `Library.segments`),
+    or the library's pieces if none of them is left."""
+    learned = sorted(
+        {
+            (s.source[1], s.source[2], s.source[3])
+            for p in library.primitives.values()
+            for s in p.instances
+            if s.source[0] == demo.name
+        }
+    )
+    if learned:
+        return tuple(learned)
+    return tuple((s.source[1], s.source[2], s.source[3]) for s in library.segments(demo))
+
+
 @dataclass(frozen=True)
 class ModelChange:
     """One logged change: kind ("fit", "refit", "drop", "new_skill", "new_entry", "known")."""
@@ -96,7 +115,7 @@ class HierarchicalModel:
             arm: arm_observations(demo.t, a.pos, a.quat, a.force, a.grip)
             for arm, a in demo.arms.items()
         }
-        segs = tuple((s.source[1], s.source[2], s.source[3]) for s in library.segments(demo))
+        segs = _learned_segments(library, demo)
         self.demos[demo.name] = DemoRecord(demo.name, demo.skill, obs, segs)
         changes = self._fit_characters(library, demo.name)
         self._fit_rest()
