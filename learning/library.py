@@ -184,14 +184,12 @@ class Library:
                     if any(r[m][1] != r[m + 1][0] for m in range(i, j - 1)):
                         break  # a dropped piece between: not adjacent
                     seg = self._describe(pieces, r[i][0], r[j - 1][1])
-                    p, d = self.best_match(seg)
-                    tau = self.config.threshold_scale * p.threshold() if p is not None else 0.0
-                    known = p is not None and d <= tau
-                    ratio = d / tau if known and tau > 0 else UNKNOWN_COST
+                    p, d, tau = self.match(seg)
+                    ratio = d / tau if p is not None and tau > 0 else UNKNOWN_COST
                     cost = best[i] + seg.duration_s * ratio + MERGE_COST * (k - 1)
                     if cost < best[j]:
                         best[j] = cost
-                        choice[j] = Decomposed(seg, p.id if known and p else None, d, tau, k)
+                        choice[j] = Decomposed(seg, p.id if p else None, d, tau, k)
             runs = []
             j = n
             while j > 0:
@@ -211,6 +209,16 @@ class Library:
                 best = (p, d)
         return best
 
+    def match(self, seg: Segment) -> tuple[Primitive | None, float, float]:
+        """The primitive `seg` is an instance of (None if it is within no primitive's
+        threshold), the distance to the nearest primitive and that primitive's threshold
+        (0 when there is none)."""
+        p, d = self.best_match(seg)
+        if p is None:
+            return None, d, 0.0
+        tau = self.config.threshold_scale * p.threshold()
+        return (p if d <= tau else None), d, tau
+
     def learn(self, demo: Demonstration) -> list[Change]:
         """Learn one demonstration; returns the changes it made (also appended to `log`)."""
         changes: list[Change] = []
@@ -226,9 +234,8 @@ class Library:
             if run.primitive is not None:
                 p, d, tau = self.primitives[run.primitive], run.distance, run.threshold
             else:  # perhaps a primitive created from an earlier part of this demonstration
-                p, d = self.best_match(seg)
-                tau = self.config.threshold_scale * p.threshold() if p is not None else 0.0
-            if p is not None and d <= tau:
+                p, d, tau = self.match(seg)
+            if p is not None:
                 p.add(seg, demo.skill)
                 matched.add(p.id)
                 changes.append(

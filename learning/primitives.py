@@ -288,9 +288,12 @@ class Primitive:
     instance_skills: list[str]
     value: float = 0.5
     updates: int = 0
-    # mean() of the instances as they were: keyed by the list's identity and length, since
-    # instances are only appended (add) or the list is replaced (split)
-    _mean: tuple[tuple[int, int], Segment] | None = field(default=None, repr=False, compare=False)
+    # mean() of the instances as they were: the list it was computed from and its length, since
+    # instances are only appended (add) or the list is replaced (split); holding the list keeps
+    # its identity from being reused by another one
+    _mean: tuple[list[Segment], int, Segment] | None = field(
+        default=None, repr=False, compare=False
+    )
 
     @property
     def skills(self) -> dict[str, int]:
@@ -307,10 +310,9 @@ class Primitive:
     def mean(self) -> Segment:
         """The canonical trajectory: the mean of the aligned instances."""
         inst = self.instances
-        key = (id(inst), len(inst))
-        if self._mean is None or self._mean[0] != key:
-            self._mean = (key, self._compute_mean())
-        return self._mean[1]
+        if self._mean is None or self._mean[0] is not inst or self._mean[1] != len(inst):
+            self._mean = (inst, len(inst), self._compute_mean())
+        return self._mean[2]
 
     def _compute_mean(self) -> Segment:
         inst = self.instances

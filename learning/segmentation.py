@@ -206,12 +206,10 @@ def detect_boundaries(
         speeds.append(np.linalg.norm(np.gradient(pos, tt, axis=0), axis=1))
     speed = np.max(speeds, axis=0)  # a demonstration moves while any arm moves
     threshold = still_fraction * float(np.percentile(speed, PEAK_PERCENTILE))
-    still = speed <= threshold
     # The zero-phase filter rings for about half a period of its cut-off at each end of the
     # record: there the state is the one just inside.
     edge = min(n // 4, int(round(0.5 * rate / cutoff)))
-    still[:edge] = still[edge]
-    still[n - edge :] = still[n - edge - 1]
+    still = _inside_state_at_ends(speed <= threshold, edge)
     min_dwell = max(1, int(round(min_dwell_s * rate)))
     merged: list[list[int]] = []
     for s, e in _runs(still):
@@ -299,6 +297,14 @@ def detect_boundaries(
     )
 
 
+def _inside_state_at_ends(mask: np.ndarray, edge: int) -> np.ndarray:
+    """`mask` with its first and last `edge` samples set to the state just inside them."""
+    n = len(mask)
+    mask[:edge] = mask[edge]
+    mask[n - edge :] = mask[n - edge - 1]
+    return mask
+
+
 def _handoffs(
     t: np.ndarray,
     speeds: list[np.ndarray],
@@ -316,8 +322,7 @@ def _handoffs(
     for s, e in dwells:
         in_dwell[s : e + 1] = True
     for k, sp in enumerate(speeds):
-        own = sp <= threshold
-        own[:edge], own[n - edge :] = own[edge], own[n - edge - 1]
+        own = _inside_state_at_ends(sp <= threshold, edge)
         others = np.max([x for j, x in enumerate(speeds) if j != k], axis=0) > threshold
         for s, e in _runs(own):
             if e - s < min_dwell:

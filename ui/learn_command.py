@@ -44,7 +44,12 @@ def add_learn_commands(subparsers: argparse._SubParsersAction[argparse.ArgumentP
     show.set_defaults(func=run_library)
 
 
-def _recordings(inputs: list[Path]) -> list[Path]:
+def recording_paths(inputs: list[Path]) -> list[Path]:
+    """The .mcap files named, or held by the directories named, in order.
+
+    Raises:
+        LearningError: a missing path, or a directory without recordings.
+    """
     out: list[Path] = []
     for p in inputs:
         if p.is_dir():
@@ -79,7 +84,7 @@ def demonstration(path: Path) -> Demonstration:
 def run_learn(args: argparse.Namespace) -> int:
     """Handler of `workcell learn`; returns the exit code."""
     try:
-        demos = [demonstration(p) for p in _recordings(args.inputs)]
+        demos = [demonstration(p) for p in recording_paths(args.inputs)]
 
         def update(lib: Library) -> dict[str, Any]:
             learned, skipped, changes = [], [], []

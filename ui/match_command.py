@@ -133,7 +133,7 @@ def _sequence(traj: Trajectory, step_m: float) -> AngleSequence:
     if np.ptp(dt) > 1e-6 * np.median(dt):  # irregular times: onto the median rate
         t_old = t
         t, pos = resample_uniform(t_old, pos, rate)
-        if wxyz is not None:  # nearest sample: quaternions are not averaged component-wise
+        if wxyz is not None:  # the first sample at or after each time: no component averaging
             wxyz = wxyz[np.clip(np.searchsorted(t_old, t), 0, t_old.size - 1)]
         if force is not None:
             force = np.column_stack([np.interp(t, t_old, force[:, k]) for k in range(3)])

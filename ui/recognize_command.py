@@ -27,7 +27,7 @@ from learning.hmm.recognize import recognize
 from learning.library_store import load as load_library
 from learning.library_store import locked
 from learning.library_store import save as save_library
-from ui.learn_command import demonstration
+from ui.learn_command import demonstration, recording_paths
 from workcell.recording import RecordingError
 
 EXIT_ERROR = 2
@@ -47,23 +47,8 @@ def add_recognize_command(
     p.set_defaults(func=run_recognize)
 
 
-def _recordings(inputs: list[Path]) -> list[Path]:
-    out: list[Path] = []
-    for p in inputs:
-        if p.is_dir():
-            found = sorted(p.glob("*.mcap"))
-            if not found:
-                raise LearningError(f"{p}: directory holds no .mcap recordings")
-            out += found
-        elif p.exists():
-            out.append(p)
-        else:
-            raise LearningError(f"{p}: no such file or directory")
-    return out
-
-
 def _learn(args: argparse.Namespace) -> int:
-    paths = _recordings(args.inputs)
+    paths = recording_paths(args.inputs)
     learned, skipped, changes = [], [], []
     with locked(args.library):
         lib = load_library(args.library)
