@@ -23,6 +23,7 @@ stripped). The scripted labels of the unstripped recordings are read here, for e
 
 Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4]
        [--tasks handover,handover_back,knot1,knot2] [--save LIB | --load LIB]
+       [--evidence-weight W]
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from learning.hmm.character import recognize_isolated
 from learning.hmm.features import arm_observations
 from learning.hmm.model import HierarchicalModel, symbol
 from learning.hmm.recognize import Recognition, recognize
-from learning.hmm.streaming import UNAMBIGUOUS_P
+from learning.hmm.streaming import EVIDENCE_WEIGHT, UNAMBIGUOUS_P
 from learning.library import Demonstration, Library
 from learning.library_store import load as load_library
 from learning.library_store import save as save_library
@@ -89,13 +90,19 @@ def phase_map(model: HierarchicalModel, train: list[Path]) -> dict[str, str]:
 
 
 def evaluate(
-    lib: Library, model: HierarchicalModel, path: Path, phases_of: dict[str, str], knot1_wind: float
+    lib: Library,
+    model: HierarchicalModel,
+    path: Path,
+    phases_of: dict[str, str],
+    knot1_wind: float,
+    *,
+    evidence_weight: float = EVIDENCE_WEIGHT,
 ) -> dict[str, Any]:
     """Figures of one held-out recording."""
     labels = load_recording(path).metadata.labels  # evaluation only
     demo = demonstration(path)  # labels stripped
     t0 = time.perf_counter()
-    r = recognize(model, demo)
+    r = recognize(model, demo, evidence_weight=evidence_weight)
     wall = time.perf_counter() - t0
     spans: dict[str, list] = defaultdict(list)
     for p in r.primitives:
@@ -162,6 +169,12 @@ def main() -> None:
     parser.add_argument("--tasks", default=",".join(TASKS))
     parser.add_argument("--save", type=Path, help="write the library and its model here")
     parser.add_argument("--load", type=Path, help="use this library and model (from --save)")
+    parser.add_argument(
+        "--evidence-weight",
+        type=float,
+        default=EVIDENCE_WEIGHT,
+        help="weight of the skill filters' log-likelihoods (learning/hmm/streaming.py)",
+    )
     args = parser.parse_args()
     tasks = args.tasks.split(",")
     files = {k: sorted(args.demos.glob(f"{k}_seed*.mcap")) for k in tasks}
@@ -202,7 +215,9 @@ def main() -> None:
     rows = []
     for k in tasks:
         for path in files[k][args.train : args.train + args.test]:
-            row = evaluate(lib, model, path, phases_of, knot1_wind)
+            row = evaluate(
+                lib, model, path, phases_of, knot1_wind, evidence_weight=args.evidence_weight
+            )
             rows.append(row)
             knot = ""
             if "divergence_s" in row:
@@ -223,6 +238,7 @@ def main() -> None:
     lags = [r["lag_s"] for r in knots if r["lag_s"] is not None]
     figures = {
         "train_per_task": args.train,
+        "evidence_weight": args.evidence_weight,
         "test_per_task": args.test,
         "primitive_accuracy_library_pct": round(100 * sum(r["right"] for r in rows) / ref, 1),
         "primitive_accuracy_isolated_pct": round(

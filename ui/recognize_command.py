@@ -2,8 +2,9 @@
 
 The hierarchical model (docs/learning-recognition.md) lives beside the library, `LIB.hmm.npz`
 for `LIB.json`. `--learn` updates the library and the model with each recording (a directory
-stands for its *.mcap files, sorted) under the library's lock and prints what changed; a
-recording the library already learned through `workcell learn` is only added to the model.
+stands for its *.mcap files, sorted) under the library's lock, as `workcell learn` does
+(`ui.learn_command.learn_recordings`), and prints the model's changes; a recording the library
+learned with `workcell learn --library-only` is only added to the model.
 Without `--learn`, one recording is recognized (its labels are never read) and the command
 prints the primitive sequence, the skill ranking and the time the skill became unambiguous.
 
@@ -24,10 +25,7 @@ from pathlib import Path
 from learning.exceptions import LearningError
 from learning.hmm import store
 from learning.hmm.recognize import recognize
-from learning.library_store import load as load_library
-from learning.library_store import locked
-from learning.library_store import save as save_library
-from ui.learn_command import demonstration, recording_paths
+from ui.learn_command import demonstration, learn_recordings, recording_paths
 from workcell.recording import RecordingError
 
 EXIT_ERROR = 2
@@ -48,42 +46,28 @@ def add_recognize_command(
 
 
 def _learn(args: argparse.Namespace) -> int:
-    paths = recording_paths(args.inputs)
-    learned, skipped, changes = [], [], []
-    with locked(args.library):
-        lib = load_library(args.library)
-        model = store.load(store.model_path(args.library))
-        for path in paths:
-            demo = demonstration(path)
-            if demo.name in model.demos:
-                skipped.append(demo.name)
-                continue
-            if demo.name in lib.demos:
-                changes += model.observe(demo, lib)
-            else:
-                changes += model.learn(demo, lib)
-            learned.append(demo.name)
-        save_library(lib, args.library)
-        store.save(model, store.model_path(args.library))
+    result = learn_recordings(args.library, recording_paths(args.inputs))
+    model = result.model
+    assert model is not None  # with_model=True
     if args.json:
         print(
             json.dumps(
                 {
-                    "learned": learned,
-                    "skipped": skipped,
-                    "changes": [vars(c) for c in changes],
+                    "learned": result.learned,
+                    "skipped": result.skipped,
+                    "changes": [vars(c) for c in result.model_changes],
                     "skills": model.skills,
                     "characters": len(model.characters),
                 }
             )
         )
         return 0
-    for name in skipped:
+    for name in result.skipped:
         print(f"skipped {name}: already in the model")
-    for c in changes:
+    for c in result.model_changes:
         print(f"{c.demo}: {c.kind} {c.subject}: {c.reason}")
     print(
-        f"learned {len(learned)} demos: {len(model.characters)} character HMMs, "
+        f"learned {len(result.learned)} demos: {len(model.characters)} character HMMs, "
         f"{len(model.skills)} skills ({', '.join(model.skills)}) in "
         f"{store.model_path(args.library)}"
     )
