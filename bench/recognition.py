@@ -8,7 +8,11 @@ stripped). The scripted labels of the unstripped recordings are read here, for e
 - primitive accuracy (library): the held-out demo's own segments matched by the library
   (`Library.segments`, nearest primitive within its threshold, as `bench/discovery.py` does) are
   the reference; a segment is right when the decoded primitive covering most of it on its arm
-  is the library's. "isolated" scores the segment's observations with every character alone.
+  is the library's. "isolated" scores the segment's observations with every character alone,
+  after the decoder's hold rule (a still segment is the hold of its gripper states).
+- motion accuracy: the same over the reference segments that are not holds (a hold is
+  stillness and a gripper state, which the decoder's hold rule reads as the library does, so
+  these are the figures that the character HMMs alone earn).
 - primitive accuracy (phases): each primitive is mapped to the scripted phase it overlaps most
   in the training demos; the share of held-out in-phase observations (both arms) whose decoded
   primitive maps to the scripted phase.
@@ -41,7 +45,7 @@ from learning.hmm import store
 from learning.hmm.character import recognize_isolated
 from learning.hmm.features import arm_observations
 from learning.hmm.model import HierarchicalModel, symbol
-from learning.hmm.recognize import Recognition, recognize
+from learning.hmm.recognize import Recognition, hold_of, recognize
 from learning.hmm.streaming import EVIDENCE_WEIGHT, UNAMBIGUOUS_P
 from learning.library import Demonstration, Library
 from learning.library_store import load as load_library
@@ -108,18 +112,26 @@ def evaluate(
     for p in r.primitives:
         spans[p.arm].append((p.name, p.start_s, p.end_s))
     ref = reference_segments(lib, demo)
-    right = right_iso = 0
+    right = right_iso = motions = right_motions = right_motions_iso = 0
     for arm, a, b, sym in ref:
         t = np.asarray(demo.t)[(demo.t >= a) & (demo.t <= b)]
         got = decoded_at(r, arm, spans, t)
         names, counts = np.unique(got, return_counts=True)
-        right += names[np.argmax(counts)] == sym
+        ok = names[np.argmax(counts)] == sym
+        right += ok
+        moving = sym not in model.holds
+        motions += moving
+        right_motions += moving and ok
         tr = demo.arms[arm]
         o = arm_observations(demo.t, tr.pos, tr.quat, tr.force, tr.grip)
         x = o.x[(o.t >= a) & (o.t <= b)]
         if len(x) and sym in model.characters:
-            best = recognize_isolated(list(model.characters.values()), x)[0][0]
+            best = (
+                hold_of(model, demo, arm, a, b)
+                or (recognize_isolated(list(model.characters.values()), x)[0][0])
+            )
             right_iso += best == sym
+            right_motions_iso += moving and best == sym
     t = np.asarray(demo.t)
     scripted = np.full(len(t), "", dtype=object)
     for ph in labels["phases"]:
@@ -137,6 +149,9 @@ def evaluate(
         "ref_segments": len(ref),
         "right": right,
         "right_isolated": right_iso,
+        "motions": motions,
+        "right_motions": right_motions,
+        "right_motions_isolated": right_motions_iso,
         "phase_hits": phase_hits,
         "phase_total": phase_total,
         "best": r.skills[0][0],
@@ -229,7 +244,8 @@ def main() -> None:
                 )
             print(
                 f"{row['name']:28s} primitives {row['right']}/{row['ref_segments']} "
-                f"(isolated {row['right_isolated']})  phases "
+                f"(isolated {row['right_isolated']}; motions {row['right_motions']}/"
+                f"{row['motions']}, isolated {row['right_motions_isolated']})  phases "
                 f"{row['phase_hits'] / max(row['phase_total'], 1):.3f}  best {row['best']} "
                 f"{row['best_p']:.3f}  {row['wall_s']:.1f} s{knot}"
             )
@@ -243,6 +259,13 @@ def main() -> None:
         "primitive_accuracy_library_pct": round(100 * sum(r["right"] for r in rows) / ref, 1),
         "primitive_accuracy_isolated_pct": round(
             100 * sum(r["right_isolated"] for r in rows) / ref, 1
+        ),
+        "motion_accuracy_library_pct": round(
+            100 * sum(r["right_motions"] for r in rows) / sum(r["motions"] for r in rows), 1
+        ),
+        "motion_accuracy_isolated_pct": round(
+            100 * sum(r["right_motions_isolated"] for r in rows) / sum(r["motions"] for r in rows),
+            1,
         ),
         "primitive_accuracy_phases_pct": round(
             100 * sum(r["phase_hits"] for r in rows) / sum(r["phase_total"] for r in rows), 1

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from learning.exceptions import LearningError
 from learning.primitives import Primitive, Segment, curve_distance, describe_segment
@@ -111,24 +112,11 @@ class Library:
     def _pieces(self, demo: Demonstration) -> list[_ArmPieces]:
         """Per arm, the sample ranges between consecutive boundaries (shared by the arms)."""
         t = np.asarray(demo.t, dtype=np.float64)
-        if t.ndim != 1 or t.size < 8 or not demo.arms:
-            raise LearningError(f"{demo.name}: need >= 8 samples and one arm, got {t.size}")
         arms = list(demo.arms.items())
-        seg = detect_boundaries(
-            t,
-            [a.pos for _, a in arms],
-            grips=[a.grip for _, a in arms],
-            forces=[a.force for _, a in arms],
-        )
-        cuts = _without_short_pieces(
-            np.unique(np.concatenate([[t[0]], seg.boundaries, [t[-1]]])), MIN_SEGMENT_S
-        )
-        idx = np.searchsorted(t, cuts)
+        idx = np.searchsorted(t, piece_cuts(demo))
         out = []
         for name, arm in arms:
-            g = np.asarray(arm.grip, dtype=np.float64)
-            lo, hi = np.percentile(g, [5, 95])
-            closed = g < lo + 0.5 * (hi - lo) if hi - lo > 1e-9 else np.zeros(g.size, bool)
+            closed = closed_jaws(arm.grip)
             ranges = []
             for i0, j in zip(idx[:-1], idx[1:], strict=True):
                 i1 = min(int(j), t.size - 1)
@@ -142,7 +130,7 @@ class Library:
 
     @staticmethod
     def _is_still(arm: ArmTrack, i0: int, i1: int) -> bool:
-        return float(np.linalg.norm(np.ptp(arm.pos[i0 : i1 + 1], axis=0))) < MIN_EXTENT_M
+        return is_still(arm.pos, i0, i1)
 
     def _describe(self, pieces: _ArmPieces, i0: int, i1: int) -> Segment:
         t, arm, sl = pieces.t, pieces.arm, slice(i0, i1 + 1)
@@ -151,7 +139,7 @@ class Library:
             arm.pos[sl],
             arm.quat[sl],
             arm.force[sl],
-            _grip_state(t, pieces.closed, i0, i1),
+            grip_state(t, pieces.closed, i0, i1),
             source=(pieces.demo, pieces.name, float(t[i0]), float(t[i1])),
             vertical=self.config.vertical,
             still=self._is_still(arm, i0, i1),
@@ -388,7 +376,52 @@ class Library:
         }
 
 
-def _grip_state(t: np.ndarray, closed: np.ndarray, i0: int, i1: int) -> tuple[bool, bool]:
+def piece_cuts(demo: Demonstration) -> np.ndarray:
+    """The times (s) that cut a demonstration into the library's pieces: its first and last
+    sample and the segmentation's boundaries (`detect_boundaries` on every arm's positions,
+    jaws and forces), none closer than `MIN_SEGMENT_S` to the previous.
+
+    Raises:
+        LearningError: fewer than 8 samples or no arm.
+    """
+    t = np.asarray(demo.t, dtype=np.float64)
+    if t.ndim != 1 or t.size < 8 or not demo.arms:
+        raise LearningError(f"{demo.name}: need >= 8 samples and one arm, got {t.size}")
+    arms = list(demo.arms.values())
+    seg = detect_boundaries(
+        t, [a.pos for a in arms], grips=[a.grip for a in arms], forces=[a.force for a in arms]
+    )
+    return _without_short_pieces(
+        np.unique(np.concatenate([[t[0]], seg.boundaries, [t[-1]]])), MIN_SEGMENT_S
+    )
+
+
+def closed_jaws(grip: npt.ArrayLike) -> np.ndarray:
+    """(N,) True where the jaws are closed: the opening below half-way between its 5th and 95th
+    percentiles over the recording (all open if it never changes)."""
+    g = np.asarray(grip, dtype=np.float64)
+    lo, hi = np.percentile(g, [5, 95])
+    return g < lo + 0.5 * (hi - lo) if hi - lo > 1e-9 else np.zeros(g.size, bool)
+
+
+def is_still(pos: npt.ArrayLike, i0: int, i1: int) -> bool:
+    """Samples i0..i1 of tip positions (N, 3), m, are a hold: their bounding box's diagonal is
+    below `MIN_EXTENT_M` (path length is not used: tremor adds to it with time)."""
+    p = np.asarray(pos)[i0 : i1 + 1]
+    return float(np.linalg.norm(np.ptp(p, axis=0))) < MIN_EXTENT_M
+
+
+def hold_state(
+    t: npt.ArrayLike, pos: npt.ArrayLike, closed: np.ndarray, i0: int, i1: int
+) -> tuple[bool, bool] | None:
+    """The gripper states (closed at start, at end) of samples i0..i1 if they are a hold
+    (`is_still`), else None: what a hold primitive is matched by."""
+    if i1 <= i0 or not is_still(pos, i0, i1):
+        return None
+    return grip_state(np.asarray(t, dtype=np.float64), closed, i0, i1)
+
+
+def grip_state(t: np.ndarray, closed: np.ndarray, i0: int, i1: int) -> tuple[bool, bool]:
     """Jaws closed at the start and at the end of samples i0..i1, read `GRIP_INSET_S` (or a
     quarter of the segment) inside it: the cuts sit on gripper events, where the state read at
     the cut itself is whichever side the sample fell on."""

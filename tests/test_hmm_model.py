@@ -14,7 +14,14 @@ from learning.hmm.features import arm_observations
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.recognize import recognize
 from learning.hmm.streaming import ArmSample, StreamingRecognizer
-from learning.library import ArmTrack, Demonstration, Library
+from learning.library import (
+    ArmTrack,
+    Demonstration,
+    Library,
+    closed_jaws,
+    hold_state,
+    piece_cuts,
+)
 from ui.learn_command import demonstration
 from workcell.recording import ARMS, load_recording
 
@@ -61,6 +68,36 @@ def test_learned_demonstrations_are_recognized_as_their_skill(learned):
         assert all(np.isfinite(v) for v in r.word_log_scores.values())
         starts = [p.start_s for p in r.primitives]
         assert starts == sorted(starts) and all(p.end_s > p.start_s for p in r.primitives)
+
+
+def test_decoded_holds_are_the_library_holds_of_their_gripper_states(learned):
+    lib, model, _ = learned
+    holds = {
+        f"p{p.id}": p.instances[0].grip for p in lib.primitives.values() if p.instances[0].still
+    }
+    assert model.holds == holds and len(set(holds.values())) >= 2
+    demo = demonstration(SAMPLES / "handover_back_seed0001.mcap")
+    spans = recognize(model, demo).primitives
+    t = np.asarray(demo.t)
+    cuts = np.searchsorted(t, piece_cuts(demo))
+    still_pieces = 0
+    for arm in demo.arms:
+        mine = [s for s in spans if s.arm == arm]
+        assert all(a.end_s <= b.start_s + 1e-9 for a, b in zip(mine, mine[1:]))  # no overlap
+        closed = closed_jaws(demo.arms[arm].grip)
+        for s in mine:  # a span named a hold is still, with the hold's gripper states
+            i0, i1 = np.searchsorted(t, s.start_s), min(np.searchsorted(t, s.end_s), len(t) - 1)
+            if s.name in holds:
+                assert hold_state(t, demo.arms[arm].pos, closed, int(i0), int(i1)) == holds[s.name]
+        for i0, i1 in zip(cuts[:-1], cuts[1:]):  # every still piece is decoded as its hold
+            state = hold_state(t, demo.arms[arm].pos, closed, int(i0), int(min(i1, len(t) - 1)))
+            if state is None or state not in holds.values():
+                continue
+            still_pieces += 1
+            mid = 0.5 * (t[i0] + t[min(i1, len(t) - 1)])
+            covering = [s for s in mine if s.start_s <= mid <= s.end_s]
+            assert len(covering) == 1 and holds.get(covering[0].name) == state, (arm, mid)
+    assert still_pieces >= 10
 
 
 def test_streaming_forward_equals_hmmlearn_on_the_same_prefix(learned):

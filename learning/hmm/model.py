@@ -12,7 +12,10 @@
    primitive holds counts as rest) and the word models of the skills are recounted;
 5. the dictionary is rebuilt from those sequences; the new demonstration's insertion says
    whether it brought a new skill, a new entry (a sequence matching nothing is accepted), or a
-   known one.
+   known one;
+6. the hold primitives (still segments, which the library matches by gripper state alone) are
+   noted with their gripper states (`holds`), for the decoder's hold rule
+   (`learning/hmm/recognize.py`).
 
 Each step's changes are returned as `ModelChange`s and appended to `log`.
 """
@@ -94,6 +97,7 @@ class HierarchicalModel:
     fitted_on: dict[str, tuple[tuple[str, str, float, float], ...]] = field(default_factory=dict)
     sequences: dict[str, dict[str, list[Run]]] = field(default_factory=dict)
     log: list[ModelChange] = field(default_factory=list)
+    holds: dict[str, tuple[bool, bool]] = field(default_factory=dict)
     _cache: dict[str, object] = field(default_factory=dict, repr=False)
 
     @property
@@ -120,6 +124,11 @@ class HierarchicalModel:
         changes = self._fit_characters(library, demo.name)
         self._fit_rest()
         changes += self._count_words(library, demo.name)
+        self.holds = {
+            symbol(p.id): p.instances[0].grip
+            for p in library.primitives.values()
+            if p.instances and p.instances[0].still and symbol(p.id) in self.characters
+        }
         self._cache.clear()
         self.log += changes
         return changes
@@ -235,6 +244,20 @@ class HierarchicalModel:
             kinds[name] = self.dictionary.insert(tokens(runs, rec.obs), rec.skill)
         self._cache.clear()
         return kinds
+
+    def hold_symbols(self) -> dict[tuple[bool, bool], str]:
+        """Gripper states (closed at start, at end) -> the hold primitive for them: of the
+        holds with these states, the one with most runs in the kept demonstrations."""
+        used = {s: 0 for s in self.holds}
+        for runs in self.sequences.values():
+            for rs in runs.values():
+                for r in rs:
+                    if r.symbol in used:
+                        used[r.symbol] += 1
+        out: dict[tuple[bool, bool], str] = {}
+        for s in sorted(self.holds, key=lambda s: (-used[s], s)):
+            out.setdefault(self.holds[s], s)
+        return out
 
     def entries(self) -> list[Entry]:
         """The dictionary's entries: every demonstration's primitive sequence per arm."""

@@ -2,7 +2,15 @@
 
 - Primitives: per arm, Viterbi over the pooled composite (every character joined by the
   primitive transition model of all skills), finished recordings weighted by the end
-  probabilities; the runs of the path are the primitives with their boundaries.
+  probabilities; the runs of the path are the primitives with their boundaries. Hold rule:
+  each run (rest included) is cut where the library cuts the demonstration into pieces
+  (`learning.library.piece_cuts`: pauses and gripper events); a part whose tip stayed within
+  `learning.library.MIN_EXTENT_M` is the hold primitive of its gripper states
+  (`HierarchicalModel.hold_symbols`), as the library defines a hold, and the other parts keep
+  the run's primitive. A hold is stillness and a gripper state, not a shape: the per-sample
+  features see a hold and a slow creep of a few millimetres alike, and a run often reaches
+  into the hold beside it (before the rule, most decoding errors on the scripted
+  demonstrations were holds).
 - Skills: the streaming recognizer (`learning/hmm/streaming.py`) runs over the observations;
   the ranking is its skill posterior at the end (the dictionary's match of the whole
   recognized sequence with the skill filters' likelihoods, end probabilities included). Beside
@@ -25,6 +33,7 @@ from learning.hmm.features import arm_observations
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.streaming import EVIDENCE_WEIGHT, UNAMBIGUOUS_P, StreamingRecognizer
 from learning.hmm.words import REST, Run
+from learning.library import closed_jaws, hold_state, piece_cuts
 
 if TYPE_CHECKING:
     from learning.library import Demonstration
@@ -92,21 +101,60 @@ def decode_runs(
     return out
 
 
+def hold_of(
+    model: HierarchicalModel, demo: Demonstration, arm: str, t0: float, t1: float
+) -> str | None:
+    """The hold primitive that samples t0..t1 s of `arm` are (the hold rule, module docstring),
+    or None when they move or no hold has their gripper states."""
+    t = np.asarray(demo.t, dtype=np.float64)
+    i0, i1 = int(np.searchsorted(t, t0)), min(int(np.searchsorted(t, t1)), len(t) - 1)
+    a = demo.arms[arm]
+    state = hold_state(t, a.pos, closed_jaws(a.grip), i0, i1)
+    return None if state is None else model.hold_symbols().get(state)
+
+
 def _spans(
-    demo: Demonstration, decoded: dict[str, tuple[np.ndarray, list[Run]]]
+    model: HierarchicalModel, demo: Demonstration, decoded: dict[str, tuple[np.ndarray, list[Run]]]
 ) -> list[PrimitiveSpan]:
-    spans = []
+    """The decoded runs as spans, after the hold rule (module docstring)."""
+    spans: list[PrimitiveSpan] = []
+    last_run = (-1, "")  # (run index, arm) of the last span
+    holds = model.hold_symbols()
+    tt = np.asarray(demo.t, dtype=np.float64)
+    cuts = piece_cuts(demo) if holds else np.zeros(0)
     for arm, (t, runs) in decoded.items():
-        for r in runs:
-            if r.symbol != REST:
-                t0 = float(demo.t[0] if r.start == 0 else t[r.start - 1])
-                spans.append(PrimitiveSpan(r.symbol, arm, t0, float(t[r.end - 1])))
+        a = demo.arms[arm]
+        closed = closed_jaws(a.grip)
+        for k, r in enumerate(runs):
+            t0 = float(demo.t[0] if r.start == 0 else t[r.start - 1])
+            t1 = float(t[r.end - 1])
+            edges = [t0, *cuts[(cuts > t0) & (cuts < t1)].tolist(), t1]
+            for p0, p1 in zip(edges[:-1], edges[1:], strict=True):
+                i0 = int(np.searchsorted(tt, p0))
+                i1 = min(int(np.searchsorted(tt, p1)), len(tt) - 1)
+                state = hold_state(tt, a.pos, closed, i0, i1)
+                name = holds.get(state, r.symbol) if state is not None else r.symbol
+                if name == REST:
+                    continue
+                last = spans[-1] if spans else None
+                joins = (
+                    last is not None
+                    and (last.arm, last.name, last.end_s) == (arm, name, p0)
+                    and (last_run == (k, arm) or name in model.holds)
+                )
+                if last is not None and joins:
+                    # the same run's parts, or one hold that two runs shared
+                    spans[-1] = PrimitiveSpan(name, arm, last.start_s, p1)
+                else:
+                    spans.append(PrimitiveSpan(name, arm, p0, p1))
+                last_run = (k, arm)
     return sorted(spans, key=lambda s: (s.start_s, s.arm))
 
 
 def decode_primitives(model: HierarchicalModel, demo: Demonstration) -> list[PrimitiveSpan]:
-    """Viterbi decoding of both arms into primitive spans, ordered by start."""
-    return _spans(demo, decode_runs(model, demo))
+    """Viterbi decoding of both arms into primitive spans with the hold rule, ordered by
+    start."""
+    return _spans(model, demo, decode_runs(model, demo))
 
 
 def word_scores(model: HierarchicalModel, runs: dict[str, list[Run]]) -> dict[str, float]:
@@ -156,7 +204,7 @@ def recognize(
     if n:
         trace_final[-1] = [final[k] for k in names]
     return Recognition(
-        primitives=_spans(demo, decoded),
+        primitives=_spans(model, demo, decoded),
         skills=list(final.items()),
         unambiguous_at_s=unambiguous_time(t, trace_final, best),
         t=t,

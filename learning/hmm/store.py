@@ -3,7 +3,8 @@
 One numpy `.npz` archive: the array "meta" holds a JSON object {"format", "version", "demos":
 [{"name", "skill", "arms", "segments"}], "characters": [{"name", "exit_prob", "bic", "n_obs",
 "fitted_on"}], "rest": {...} or null, "sequences": {demo: {arm: [[symbol, start, end]]}},
-"log": [{"kind", "subject", "demo", "reason"}]}; the arrays are the observations of every
+"log": [{"kind", "subject", "demo", "reason"}], "holds": {symbol: [closed_start, closed_end]}
+(absent in older files: no hold rule)}; the arrays are the observations of every
 demonstration ("obs{i}_{arm}_t", "obs{i}_{arm}_x") and the parameters of every character
 ("char{j}_startprob", "_transmat", "_means", "_variances"; "rest_*" for the rest model). Word
 models and the dictionary are recounted from "sequences" on loading, so nothing is lost and
@@ -94,6 +95,7 @@ def save(model: HierarchicalModel, path: str | os.PathLike[str]) -> None:
             for d, runs in model.sequences.items()
         },
         "log": [vars(c) for c in model.log],
+        "holds": {s: list(g) for s, g in model.holds.items()},
     }
     arrays["meta"] = np.array(json.dumps(meta))
     p = Path(path)
@@ -153,6 +155,7 @@ def load(path: str | os.PathLike[str]) -> HierarchicalModel:
             for d, runs in meta["sequences"].items()
         }
         m.log = [ModelChange(**c) for c in meta["log"]]
+        m.holds = {str(s): (bool(a), bool(b)) for s, (a, b) in meta.get("holds", {}).items()}
     except (KeyError, TypeError, ValueError) as exc:
         raise ModelFormatError(f"{p}: damaged model ({exc!r})") from exc
     m.rebuild_words()
