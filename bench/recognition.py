@@ -17,13 +17,21 @@ stripped). The scripted labels of the unstripped recordings are read here, for e
   in the training demos; the share of held-out in-phase observations (both arms) whose decoded
   primitive maps to the scripted phase.
 - skill first: the best skill of the full recording is its task.
-- knot1 vs knot2: the phases of both tasks have the same names; they part where knot1's wind
-  ends (1.4 turns) while knot2 keeps winding (2.1). Divergence: a knot1 demo's wind end; for a
+- knot1 vs knot2: the phases of both tasks have the same names, and a knot1 and a knot2 demo
+  with the same seed draw the same variation, so they move identically until they diverge.
+  Divergence is measured on that pair of recordings (evaluation only): the first time either
+  arm's tip is more than `DIVERGE_POS_M` or `DIVERGE_ANGLE_DEG` from its twin's. In the
+  scripts that is about 0.2-0.3 s into the wind, not its end: the winder's jaws turn with the
+  circle by a share of the sweep that depends on the number of turns (the roll budget spread
+  over 1.4 or 2.1 turns), so the tool's roll differs from the wind's first moment. Without
+  the twin (another directory layout), the older definition: a knot1 demo's wind end; for a
   knot2 demo, its wind start plus the mean wind duration of the training knot1 demos. Lag =
   unambiguous time (`Recognition.unambiguous_at_s`) minus divergence: the bar wants
   0 <= lag <= `LAG_BAR_S`; no lag when the recording never became unambiguous or became so
   for the wrong skill. `first_sure` is the first time the on-line posterior of the right skill
-  reached the threshold at all (it may have left it again).
+  reached the threshold at all (it may have left it again); "first sure within bar" counts the
+  knot demos whose first_sure falls 0-`LAG_BAR_S` after the divergence (a weaker reading of
+  the bar: right when they part, whatever comes later).
 
 Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4]
        [--tasks handover,handover_back,knot1,knot2] [--save LIB | --load LIB]
@@ -55,6 +63,40 @@ from workcell.recording import load_recording
 
 TASKS = ("handover", "handover_back", "knot1", "knot2")
 LAG_BAR_S = 1.0  # s, "as soon as they diverge": unambiguous at most this long after
+DIVERGE_POS_M = 0.001  # m, tip distance from the same-seed twin that counts as diverged
+DIVERGE_ANGLE_DEG = 5.0  # deg, tip rotation from the twin that counts as diverged
+
+
+def measured_divergence(path: Path) -> float | None:
+    """First time (s) a knot1 (knot2) recording's tips leave those of the knot2 (knot1)
+    recording of the same seed beside it (module docstring); None without that twin or if
+    they never part."""
+    task, rest = path.name.split("_seed", 1)
+    other = {"knot1": "knot2", "knot2": "knot1"}.get(task)
+    twin = path.with_name(f"{other}_seed{rest}")
+    if other is None or not twin.exists():
+        return None
+    a, b = load_recording(path).samples, load_recording(twin).samples
+    if a is None or b is None:
+        return None
+    n = min(len(a.t), len(b.t))
+    apart = np.zeros(n, dtype=bool)
+    for arm in ("left", "right"):
+        dp = np.linalg.norm(
+            np.asarray(a.field(f"{arm}/tip_pos"))[:n] - np.asarray(b.field(f"{arm}/tip_pos"))[:n],
+            axis=1,
+        )
+        dot = np.abs(
+            np.sum(
+                np.asarray(a.field(f"{arm}/tip_quat"))[:n]
+                * np.asarray(b.field(f"{arm}/tip_quat"))[:n],
+                axis=1,
+            )
+        )
+        angle = np.degrees(2 * np.arccos(np.clip(dot, 0.0, 1.0)))
+        apart |= (dp > DIVERGE_POS_M) | (angle > DIVERGE_ANGLE_DEG)
+    hit = np.flatnonzero(apart)
+    return float(np.asarray(a.t)[hit[0]]) if len(hit) else None
 
 
 def reference_segments(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, str]]:
@@ -162,12 +204,18 @@ def evaluate(
     }
     wind = next((ph for ph in labels["phases"] if ph["name"] == "wind"), None)
     if labels["skill"] in ("knot1", "knot2") and wind is not None:
-        div = wind["end_s"] if labels["skill"] == "knot1" else wind["start_s"] + knot1_wind
+        div = measured_divergence(path)
+        div_kind = "measured"
+        if div is None:
+            div = wind["end_s"] if labels["skill"] == "knot1" else wind["start_s"] + knot1_wind
+            div_kind = "wind"
         col = r.skill_names.index(labels["skill"])
         sure = np.flatnonzero(r.trace[:, col] >= UNAMBIGUOUS_P)
         right_skill = r.skills[0][0] == labels["skill"]
         out.update(
             divergence_s=div,
+            divergence_kind=div_kind,
+            wind_start_s=wind["start_s"],
             first_sure_s=float(r.t[sure[0]]) if len(sure) else None,
             lag_s=None
             if r.unambiguous_at_s is None or not right_skill
@@ -238,7 +286,8 @@ def main() -> None:
             if "divergence_s" in row:
                 fmt = lambda v: "never" if v is None else f"{v:.2f}"  # noqa: E731
                 knot = (
-                    f"  diverge {row['divergence_s']:.2f} s, unambiguous "
+                    f"  diverge {row['divergence_s']:.2f} s ({row['divergence_kind']}; wind "
+                    f"from {row['wind_start_s']:.2f} s), unambiguous "
                     f"{fmt(row['unambiguous_at_s'])} s (lag {fmt(row['lag_s'])}), first sure "
                     f"{fmt(row['first_sure_s'])} s"
                 )
@@ -276,6 +325,17 @@ def main() -> None:
         ),
         "knot_unambiguous_within_bar_pct": round(
             100 * np.mean([r["lag_s"] is not None and 0 <= r["lag_s"] <= LAG_BAR_S for r in knots]),
+            1,
+        ),
+        "knot_first_sure_within_bar_pct": round(
+            100
+            * np.mean(
+                [
+                    r["first_sure_s"] is not None
+                    and 0 <= r["first_sure_s"] - r["divergence_s"] <= LAG_BAR_S
+                    for r in knots
+                ]
+            ),
             1,
         ),
         "knot_lag_median_s": round(float(np.median(lags)), 2) if lags else None,
