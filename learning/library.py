@@ -22,6 +22,9 @@ from learning.segmentation import detect_boundaries
 
 MIN_EXTENT_M = 0.003  # m, bounding-box diagonal below which a segment is still (path length
 # is not used: tremor adds to it in proportion to the duration)
+MAX_HOLD_TURN_RAD = float(np.radians(10.0))  # rad, a still segment's tool turns less than this from
+# its first orientation (at rest tremor turns it under 1 degree; an instrument turning its jaws
+# in place, aiming them, turns 15-90 degrees and is a motion, not a hold)
 MIN_SEGMENT_S = 0.15  # s, shorter segments are boundary jitter
 UNKNOWN_COST = 2.0  # per second of a run that matches no primitive (a match costs d / tau <= 1)
 MERGE_COST = 1e-3  # per joined piece: with nothing known, the boundaries' own pieces win
@@ -130,7 +133,7 @@ class Library:
 
     @staticmethod
     def _is_still(arm: ArmTrack, i0: int, i1: int) -> bool:
-        return is_still(arm.pos, i0, i1)
+        return is_still(arm, i0, i1)
 
     def _describe(self, pieces: _ArmPieces, i0: int, i1: int) -> Segment:
         t, arm, sl = pieces.t, pieces.arm, slice(i0, i1 + 1)
@@ -404,19 +407,24 @@ def closed_jaws(grip: npt.ArrayLike) -> np.ndarray:
     return g < lo + 0.5 * (hi - lo) if hi - lo > 1e-9 else np.zeros(g.size, bool)
 
 
-def is_still(pos: npt.ArrayLike, i0: int, i1: int) -> bool:
-    """Samples i0..i1 of tip positions (N, 3), m, are a hold: their bounding box's diagonal is
-    below `MIN_EXTENT_M` (path length is not used: tremor adds to it with time)."""
-    p = np.asarray(pos)[i0 : i1 + 1]
-    return float(np.linalg.norm(np.ptp(p, axis=0))) < MIN_EXTENT_M
+def is_still(arm: ArmTrack, i0: int, i1: int) -> bool:
+    """Samples i0..i1 of an arm are a hold: the tip positions' bounding box has a diagonal below
+    `MIN_EXTENT_M` (path length is not used: tremor adds to it with time) and the tool turns
+    less than `MAX_HOLD_TURN_RAD` from its first orientation."""
+    p = np.asarray(arm.pos)[i0 : i1 + 1]
+    if float(np.linalg.norm(np.ptp(p, axis=0))) >= MIN_EXTENT_M:
+        return False
+    q = np.asarray(arm.quat, dtype=np.float64)[i0 : i1 + 1]
+    cos_half = np.clip(np.abs(q @ q[0]) / (np.linalg.norm(q, axis=1) * np.linalg.norm(q[0])), 0, 1)
+    return bool(2.0 * np.arccos(cos_half.min()) < MAX_HOLD_TURN_RAD)
 
 
 def hold_state(
-    t: npt.ArrayLike, pos: npt.ArrayLike, closed: np.ndarray, i0: int, i1: int
+    t: npt.ArrayLike, arm: ArmTrack, closed: np.ndarray, i0: int, i1: int
 ) -> tuple[bool, bool] | None:
     """The gripper states (closed at start, at end) of samples i0..i1 if they are a hold
     (`is_still`), else None: what a hold primitive is matched by."""
-    if i1 <= i0 or not is_still(pos, i0, i1):
+    if i1 <= i0 or not is_still(arm, i0, i1):
         return None
     return grip_state(np.asarray(t, dtype=np.float64), closed, i0, i1)
 

@@ -88,9 +88,9 @@ def test_decoded_holds_are_the_library_holds_of_their_gripper_states(learned):
         for s in mine:  # a span named a hold is still, with the hold's gripper states
             i0, i1 = np.searchsorted(t, s.start_s), min(np.searchsorted(t, s.end_s), len(t) - 1)
             if s.name in holds:
-                assert hold_state(t, demo.arms[arm].pos, closed, int(i0), int(i1)) == holds[s.name]
+                assert hold_state(t, demo.arms[arm], closed, int(i0), int(i1)) == holds[s.name]
         for i0, i1 in zip(cuts[:-1], cuts[1:]):  # every still piece is decoded as its hold
-            state = hold_state(t, demo.arms[arm].pos, closed, int(i0), int(min(i1, len(t) - 1)))
+            state = hold_state(t, demo.arms[arm], closed, int(i0), int(min(i1, len(t) - 1)))
             if state is None or state not in holds.values():
                 continue
             still_pieces += 1

@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from learning.library import ArmTrack, Change, Demonstration, Library, LibraryConfig
+from learning.library import (
+    ArmTrack,
+    Change,
+    Demonstration,
+    Library,
+    LibraryConfig,
+    hold_state,
+    is_still,
+)
 from learning.primitives import (
     THRESHOLD_INIT,
     THRESHOLD_MAX,
@@ -200,3 +208,31 @@ def test_decompose_joins_pieces_that_a_stop_split() -> None:
     changes = motion_changes(lib.learn(demo))
     assert [c.kind for c in changes] == ["instance"] and "of 2 pieces" in changes[0].reason
     assert len(arc.instances) == 4
+
+
+def test_a_hold_neither_moves_nor_turns_the_tool() -> None:
+    n = 500
+    rng = np.random.default_rng(5)
+    pos = np.tile([0.01, 0.02, 0.03], (n, 1)) + 2e-4 * rng.standard_normal((n, 3))  # tremor
+    grip = np.zeros(n)
+    force = np.zeros((n, 3))
+
+    def turning(deg: float) -> np.ndarray:  # wxyz, about z, from 0 to `deg` over the samples
+        half = np.radians(np.linspace(0.0, deg, n)) / 2
+        return np.column_stack([np.cos(half), np.zeros(n), np.zeros(n), np.sin(half)])
+
+    assert is_still(ArmTrack(pos, turning(0.5), force, grip), 0, n - 1)  # tremor, no turn
+    assert is_still(ArmTrack(pos, turning(9.0), force, grip), 0, n - 1)
+    # the jaws turned in place to aim them: a motion, though the tip did not move
+    assert not is_still(ArmTrack(pos, turning(11.0), force, grip), 0, n - 1)
+    assert not is_still(ArmTrack(pos, turning(45.0), force, grip), 0, n - 1)
+    moved = pos + np.linspace(0, 1, n)[:, None] * [0.004, 0.0, 0.0]  # 4 mm slide
+    assert not is_still(ArmTrack(moved, turning(0.0), force, grip), 0, n - 1)
+    t = np.arange(n) * 0.002
+    assert hold_state(t, ArmTrack(pos, turning(0.0), force, grip), np.ones(n, bool), 0, n - 1) == (
+        True,
+        True,
+    )
+    assert (
+        hold_state(t, ArmTrack(pos, turning(45.0), force, grip), np.ones(n, bool), 0, n - 1) is None
+    )

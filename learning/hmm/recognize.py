@@ -109,7 +109,7 @@ def hold_of(
     t = np.asarray(demo.t, dtype=np.float64)
     i0, i1 = int(np.searchsorted(t, t0)), min(int(np.searchsorted(t, t1)), len(t) - 1)
     a = demo.arms[arm]
-    state = hold_state(t, a.pos, closed_jaws(a.grip), i0, i1)
+    state = hold_state(t, a, closed_jaws(a.grip), i0, i1)
     return None if state is None else model.hold_symbols().get(state)
 
 
@@ -132,7 +132,7 @@ def _spans(
             for p0, p1 in zip(edges[:-1], edges[1:], strict=True):
                 i0 = int(np.searchsorted(tt, p0))
                 i1 = min(int(np.searchsorted(tt, p1)), len(tt) - 1)
-                state = hold_state(tt, a.pos, closed, i0, i1)
+                state = hold_state(tt, a, closed, i0, i1)
                 name = holds.get(state, r.symbol) if state is not None else r.symbol
                 if name == REST:
                     continue
