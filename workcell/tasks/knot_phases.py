@@ -63,8 +63,15 @@ TAIL_LIFT = 0.004  # m the holder raises the tail up the open wound jaws before 
 #   bead squeezed at the very jaw ends is swept out by the loops as they are stripped over it
 RISE = 0.008  # m the holder rises after letting go
 LOOP_RADIUS = 0.004  # m from the jaw axis within which a node belongs to the loops
-FORK_AT = 0.0035  # m from the holder's jaw pivot to the wound jaw axis: there the open jaws
-#   leave a slot about 2.5 mm wide, wide enough for the held tail, too narrow for the loops
+FORK_AT = 0.0035  # m from the holder's jaw pivot to the wound jaw axis, for a single loop: its
+#   open jaws (0.3 rad each) leave a slot about 2 * 3.5 mm * sin(0.3) = 2.1 mm wide there, wide
+#   enough for the held tail; a single loop lies slack on the jaws and squeezes through a wider
+#   slot (knot1 seeds 0 and 3 at 7 mm)
+FORK_AT_COIL = 0.007  # m, the same for a coil of COIL_TURNS or more: a 4.1 mm slot, wider than
+#   the wound jaws (3.3 mm across their backs), narrower than the tight coil around them. In the
+#   2.1 mm slot the wound jaws wedged in, spread it and dragged the holder up on its serrated
+#   faces, so the coil stalled at the jaw ends (knot2 seeds 1 and 6)
+COIL_TURNS = 1.5  # turns wound (peak) from which the loops are a coil
 FORK_CLEAR = 0.0022  # m from the top of the loops up to the fork's axis (jaw half-thickness)
 FORK_APPROACH = 0.012  # m the fork slides in along its jaws to reach across the wound jaws
 FORK_TILTS = (0.0, 0.35, 0.7, 1.0)  # rad below level, tried in turn if the fork cannot be level
@@ -74,6 +81,9 @@ STRIP_MORE = 4  # such steps at most
 STRIPPED_TURNS = 0.5  # turns around the jaws below which the loops are off them
 STANDING_NEAR = 0.006  # m (horizontal) from the wound jaw axis within which the thread is knot
 STANDING_FAR = 0.010  # m: the holder takes the standing strand at least this far from the knot
+STANDING_LOW = 0.002  # m: and where it lies on the pad (bead centre below this): the knot, on
+#   the tail the wound jaws hold up, lifts the strand beside it, and a bead taken there in the
+#   air is next to the tail, which the holder then took instead (knot2 seed 5)
 STANDING_TRIES = 2  # grasps of the standing strand before tightening with what it holds
 TIGHTEN_FORCE = 1.5  # N, each instrument's pull while the knot closes
 TIGHTEN_GAIN = 0.004  # m/(N s), integral gain of the force loop (the servo sags under load)
@@ -223,12 +233,13 @@ def grasp_tail(holder: str, wound: str) -> Phase:
 
 
 def _fork_pose(
-    ctx: TaskContext, holder: str, wound: str, crossing: np.ndarray
+    ctx: TaskContext, holder: str, wound: str, crossing: np.ndarray, fork_at: float
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """The holder's tip position (3,) m and world-from-tip rotation (3, 3) that hold its open
-    jaws across the wound jaws at `crossing` (a point of their axis, m), the slot between them
-    along the tail the wound jaws hold: level if the holder's wrist allows it, pointing along
-    the tail's long side if it can, tilted down (FORK_TILTS) if it must. None if unreachable."""
+    jaws across the wound jaws at `crossing` (a point of their axis, m), `fork_at` m from the
+    holder's jaw pivot, the slot between them along the tail the wound jaws hold: level if the
+    holder's wrist allows it, pointing along the tail's long side if it can, tilted down
+    (FORK_TILTS) if it must. None if unreachable."""
     w = ctx.workcell
     across = quat_to_mat(w.tip_pose(wound)[1])[:, 0]  # the held thread lies along this axis
     across[2] = 0.0
@@ -237,28 +248,34 @@ def _fork_pose(
     grasp = max(_held(ctx, wound), default=ctx.layout.segments - 1)
     if (nodes[max(grasp - 2, 1)] - nodes[grasp]) @ across < 0:
         across = -across
-    side = np.array([-across[1], across[0], 0.0])
     roll = float(w.joint_positions(holder)[3])
     for tilt in FORK_TILTS:
         for sign in (1.0, -1.0):
-            z = sign * np.cos(tilt) * across - np.array([0.0, 0.0, np.sin(tilt)])
-            rotation = np.column_stack([np.cross(side, z), side, z])
-            tip = crossing + (JAW_PIVOT - FORK_AT) * z
-            if not inverse(w.geometry[holder], tip, rotation, previous_roll=roll).limited:
-                ctx.notes["fork_tilt"], ctx.notes["fork_sign"] = tilt, sign
-                return tip, rotation
+            # the open jaws are symmetric: turned half a turn about their axis they make the
+            # same fork, and one of the two keeps the roll joint (wound up by the winding) off
+            # its stop where the other does not
+            for flip in (1.0, -1.0):
+                side = flip * np.array([-across[1], across[0], 0.0])
+                z = sign * np.cos(tilt) * across - np.array([0.0, 0.0, np.sin(tilt)])
+                rotation = np.column_stack([np.cross(side, z), side, z])
+                tip = crossing + (JAW_PIVOT - fork_at) * z
+                if not inverse(w.geometry[holder], tip, rotation, previous_roll=roll).limited:
+                    ctx.notes["fork_tilt"], ctx.notes["fork_sign"] = tilt, sign
+                    ctx.notes["fork_flip"] = flip
+                    return tip, rotation
     return None
 
 
 def _standing_bead(ctx: TaskContext, wound: str) -> int:
-    """The bead on the stitch side of the knot, STANDING_FAR m from it (horizontally)."""
+    """The bead on the stitch side of the knot nearest to it that is at least STANDING_FAR m
+    from it (horizontally) and lies on the pad."""
     nodes = ctx.layout.nodes(ctx.workcell)
     pivot = winding_axis(ctx.workcell, wound)[0]
     distance = np.linalg.norm((nodes - pivot)[:, :2], axis=1)
     tail = int(ctx.notes.get("tail_bead", ctx.layout.segments - 4))
     near = np.flatnonzero(distance[:tail] < STANDING_NEAR)
     knot = int(near[0]) if len(near) else tail // 2
-    far = np.flatnonzero(distance[:knot] > STANDING_FAR)
+    far = np.flatnonzero((distance[:knot] > STANDING_FAR) & (nodes[:knot, 2] < STANDING_LOW))
     return max(1, int(far[-1])) if len(far) else max(1, knot - 5)
 
 
@@ -278,7 +295,8 @@ def pull_through(holder: str, wound: str) -> Phase:
         coil = [b for b in loop_beads(ctx, wound) if b < tail]
         top = float(nodes[coil, 2].max()) if coil else pivot[2]
         crossing = pivot + (top + FORK_CLEAR - pivot[2]) / z[2] * z
-        fork = _fork_pose(ctx, holder, wound, crossing)
+        coiled = ctx.notes.get("winding_turns", 0.0) >= COIL_TURNS
+        fork = _fork_pose(ctx, holder, wound, crossing, FORK_AT_COIL if coiled else FORK_AT)
         ctx.notes["fork_reached"] = float(fork is not None)
         axis = ctx.targets[wound].rotation[:, 2]
         if fork is not None:

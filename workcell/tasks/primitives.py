@@ -25,6 +25,13 @@ from workcell.thread_monitor import JAW_LENGTH, JAW_PIVOT, held_beads, jaw_frame
 
 ABOVE = 0.010  # m above a bead before descending on it
 JAW_PRESS = -0.0002  # m: the wound instrument presses its jaw ends this far into the pad
+WIND_HEIGHT = 0.005  # m, the winder's tip above the pad while it circles
+WIND_HEIGHT_ONE_THROW = 0.010  # m, the same for a single throw (under 1.5 turns): its one loop
+#   must lie up the jaws, above where they take the tail (2-4 mm up their faces), or the tail
+#   is not threaded through it; wound at 5 mm it lies loose on the pad around the jaw ends
+#   (knot1 tied on none of seeds 0-11), at 10 mm 0.4-9 mm up the jaws. A second turn stacks
+#   above the first by itself (knot2 at 10 mm: no more knots)
+ONE_THROW_TURNS = 1.5  # turns below which a winding is a single throw
 
 
 def thread_heading(ctx: TaskContext, bead: int) -> float:
@@ -193,7 +200,7 @@ def wind(
     turns: float,
     *,
     radius: float = 0.008,
-    height: float = 0.005,
+    height: float | None = None,
     period: float = 2.0,
     start_azimuth: float = 0.75 * np.pi,
     roll_budget: float = 9.0,
@@ -203,9 +210,13 @@ def wind(
 
     The winder's jaws turn with the circle so the thread leaves them toward the other
     instrument; the roll joint allows about 1.5 turns of that (`roll_budget` rad, wound up by a
-    grasp with `approach_turn=pi`), so the rest is spread over the circle. Leaves the peak and
-    final winding (turns) in ctx.notes["winding_turns"] and ["winding_turns_end"].
+    grasp with `approach_turn=pi`), so the rest is spread over the circle. The winder circles
+    `height` m above the pad (default WIND_HEIGHT, or WIND_HEIGHT_ONE_THROW for a single
+    throw). Leaves the peak and final winding (turns) in ctx.notes["winding_turns"] and
+    ["winding_turns_end"].
     """
+    if height is None:
+        height = WIND_HEIGHT_ONE_THROW if turns < ONE_THROW_TURNS else WIND_HEIGHT
 
     def phase(ctx: TaskContext) -> Iterator[None]:
         cx, cy = ctx.notes["jaw_x"], ctx.notes["jaw_y"]
