@@ -27,6 +27,9 @@ from workcell.workcell import Workcell, mat_to_quat, quat_to_mat
 TICK_S = 0.001  # s, one physics step
 
 
+WAIT = "\0wait"  # `TaskContext.current_step` while the operator waits (no label)
+
+
 @dataclass
 class ArmTarget:
     """Where one arm should be: tip position (3,) m, world-from-tip rotation (3, 3), gripper."""
@@ -63,6 +66,11 @@ class TaskContext:
     def step(self, name: str) -> None:
         """The phase's next motion starts now: label it `name` (ground truth only)."""
         self.current_step = name
+
+    def wait(self) -> None:
+        """The operator waits now, not moving (say, watching the thread settle): no step label
+        until the next `step` or the phase's end, as in the pauses between phases."""
+        self.current_step = WAIT
 
     def duration(self, nominal_s: float) -> float:
         """A nominal duration, seconds, at this demonstration's and this phase's speed."""
@@ -135,7 +143,7 @@ class ScriptedOperator:
 
     def _close_step(self, t: float) -> None:
         name, start = self._step
-        if t > start:
+        if t > start and name != WAIT:
             label = f"{self._current_name}.{name}" if name else self._current_name
             self.step_labels.append(PhaseLabel(label, start, t))
 

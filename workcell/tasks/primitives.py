@@ -243,6 +243,7 @@ def wind(
             if k % 10 == 0:
                 peak = max(peak, abs(jaw_winding(ctx.workcell, other, ctx.layout)))
             yield
+        ctx.wait()  # the circle is done: watch the winding settle (not part of the motion)
         for k in range(round(0.3 / 0.001)):
             if k % 10 == 0:
                 peak = max(peak, abs(jaw_winding(ctx.workcell, other, ctx.layout)))
