@@ -53,11 +53,12 @@ from learning.hmm import store
 from learning.hmm.character import recognize_isolated
 from learning.hmm.features import arm_observations
 from learning.hmm.model import HierarchicalModel, symbol
-from learning.hmm.recognize import Recognition, hold_of, recognize
+from learning.hmm.recognize import HoldReader, Recognition, recognize
 from learning.hmm.streaming import EVIDENCE_WEIGHT, UNAMBIGUOUS_P
 from learning.library import Demonstration, Library
 from learning.library_store import load as load_library
 from learning.library_store import save as save_library
+from learning.primitives import geodesic_angles
 from ui.learn_command import demonstration
 from workcell.recording import load_recording
 
@@ -86,14 +87,12 @@ def measured_divergence(path: Path) -> float | None:
             np.asarray(a.field(f"{arm}/tip_pos"))[:n] - np.asarray(b.field(f"{arm}/tip_pos"))[:n],
             axis=1,
         )
-        dot = np.abs(
-            np.sum(
-                np.asarray(a.field(f"{arm}/tip_quat"))[:n]
-                * np.asarray(b.field(f"{arm}/tip_quat"))[:n],
-                axis=1,
+        angle = np.degrees(
+            geodesic_angles(
+                np.asarray(a.field(f"{arm}/tip_quat"))[:n],
+                np.asarray(b.field(f"{arm}/tip_quat"))[:n],
             )
         )
-        angle = np.degrees(2 * np.arccos(np.clip(dot, 0.0, 1.0)))
         apart |= (dp > DIVERGE_POS_M) | (angle > DIVERGE_ANGLE_DEG)
     hit = np.flatnonzero(apart)
     return float(np.asarray(a.t)[hit[0]]) if len(hit) else None
@@ -155,6 +154,12 @@ def evaluate(
         spans[p.arm].append((p.name, p.start_s, p.end_s))
     ref = reference_segments(lib, demo)
     right = right_iso = motions = right_motions = right_motions_iso = 0
+    holds = HoldReader(model, demo)
+    characters = list(model.characters.values())
+    obs = {
+        arm: arm_observations(demo.t, tr.pos, tr.quat, tr.force, tr.grip)
+        for arm, tr in demo.arms.items()
+    }
     for arm, a, b, sym in ref:
         t = np.asarray(demo.t)[(demo.t >= a) & (demo.t <= b)]
         got = decoded_at(r, arm, spans, t)
@@ -164,14 +169,10 @@ def evaluate(
         moving = sym not in model.holds
         motions += moving
         right_motions += moving and ok
-        tr = demo.arms[arm]
-        o = arm_observations(demo.t, tr.pos, tr.quat, tr.force, tr.grip)
+        o = obs[arm]
         x = o.x[(o.t >= a) & (o.t <= b)]
         if len(x) and sym in model.characters:
-            best = (
-                hold_of(model, demo, arm, a, b)
-                or (recognize_isolated(list(model.characters.values()), x)[0][0])
-            )
+            best = holds.hold(arm, a, b) or recognize_isolated(characters, x)[0][0]
             right_iso += best == sym
             right_motions_iso += moving and best == sym
     t = np.asarray(demo.t)

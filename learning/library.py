@@ -17,7 +17,13 @@ import numpy as np
 import numpy.typing as npt
 
 from learning.exceptions import LearningError
-from learning.primitives import Primitive, Segment, curve_distance, describe_segment
+from learning.primitives import (
+    Primitive,
+    Segment,
+    curve_distance,
+    describe_segment,
+    geodesic_angles,
+)
 from learning.segmentation import detect_boundaries
 
 MIN_EXTENT_M = 0.003  # m, bounding-box diagonal below which a segment is still (path length
@@ -125,15 +131,11 @@ class Library:
                 i1 = min(int(j), t.size - 1)
                 if i1 - i0 < 4 or t[i1] - t[i0] < MIN_SEGMENT_S:
                     continue
-                if self._is_still(arm, int(i0), i1) and not self.config.holds:
+                if is_still(arm, int(i0), i1) and not self.config.holds:
                     continue
                 ranges.append((int(i0), i1))
             out.append(_ArmPieces(demo.name, t, name, arm, closed, ranges))
         return out
-
-    @staticmethod
-    def _is_still(arm: ArmTrack, i0: int, i1: int) -> bool:
-        return is_still(arm, i0, i1)
 
     def _describe(self, pieces: _ArmPieces, i0: int, i1: int) -> Segment:
         t, arm, sl = pieces.t, pieces.arm, slice(i0, i1 + 1)
@@ -145,7 +147,7 @@ class Library:
             grip_state(t, pieces.closed, i0, i1),
             source=(pieces.demo, pieces.name, float(t[i0]), float(t[i1])),
             vertical=self.config.vertical,
-            still=self._is_still(arm, i0, i1),
+            still=is_still(arm, i0, i1),
         )
 
     def segments(self, demo: Demonstration) -> list[Segment]:
@@ -415,8 +417,8 @@ def is_still(arm: ArmTrack, i0: int, i1: int) -> bool:
     if float(np.linalg.norm(np.ptp(p, axis=0))) >= MIN_EXTENT_M:
         return False
     q = np.asarray(arm.quat, dtype=np.float64)[i0 : i1 + 1]
-    cos_half = np.clip(np.abs(q @ q[0]) / (np.linalg.norm(q, axis=1) * np.linalg.norm(q[0])), 0, 1)
-    return bool(2.0 * np.arccos(cos_half.min()) < MAX_HOLD_TURN_RAD)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    return bool(geodesic_angles(q, np.broadcast_to(q[0], q.shape)).max() < MAX_HOLD_TURN_RAD)
 
 
 def hold_state(

@@ -223,8 +223,8 @@ def _quats(rv: np.ndarray) -> np.ndarray:
     return np.column_stack([np.cos(angle / 2), np.sin(angle / 2)[:, None] * axis])
 
 
-def _geodesic_angles(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-    """(M,) angles, rad in [0, pi], between the rotations of two (M, 4) quaternion curves."""
+def geodesic_angles(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """(M,) angles, rad in [0, pi], between the rotations of two (M, 4) unit quaternion curves."""
     w = np.sum(qa * qb, axis=1)  # scalar part of qa^-1 qb
     a, b = qa[:, 1:], qb[:, 1:]
     cross = np.column_stack(
@@ -265,7 +265,7 @@ def curve_distance(a: Segment, b: Segment) -> float:
     rms = lambda x, y: float(np.sqrt(np.mean(np.sum((x - y) ** 2, axis=1))))  # noqa: E731
     return (
         rms(al.pos, b.pos) / (radius + POS_FLOOR_M)
-        + ORI_WEIGHT * float(np.sqrt(np.mean(_geodesic_angles(al.quats, b.quats) ** 2)))
+        + ORI_WEIGHT * float(np.sqrt(np.mean(geodesic_angles(al.quats, b.quats) ** 2)))
         + FORCE_WEIGHT * rms(al.force, b.force) / (rms(b.force, 0.0 * b.force) + FORCE_FLOOR_N)
         + DURATION_WEIGHT * float(ratio)
     )

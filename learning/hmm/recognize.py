@@ -4,8 +4,9 @@
   primitive transition model of all skills), finished recordings weighted by the end
   probabilities; the runs of the path are the primitives with their boundaries. Hold rule:
   each run (rest included) is cut where the library cuts the demonstration into pieces
-  (`learning.library.piece_cuts`: pauses and gripper events); a part whose tip stayed within
-  `learning.library.MIN_EXTENT_M` is the hold primitive of its gripper states
+  (`learning.library.piece_cuts`: pauses and gripper events); a part that is still
+  (`learning.library.is_still`: the tip within 3 mm, the tool turning under 10 degrees) is the
+  hold primitive of its gripper states
   (`HierarchicalModel.hold_symbols`), as the library defines a hold, and the other parts keep
   the run's primitive. A hold is stillness and a gripper state, not a shape: the per-sample
   features see a hold and a slow creep of a few millimetres alike, and a run often reaches
@@ -101,16 +102,23 @@ def decode_runs(
     return out
 
 
-def hold_of(
-    model: HierarchicalModel, demo: Demonstration, arm: str, t0: float, t1: float
-) -> str | None:
-    """The hold primitive that samples t0..t1 s of `arm` are (the hold rule, module docstring),
-    or None when they move or no hold has their gripper states."""
-    t = np.asarray(demo.t, dtype=np.float64)
-    i0, i1 = int(np.searchsorted(t, t0)), min(int(np.searchsorted(t, t1)), len(t) - 1)
-    a = demo.arms[arm]
-    state = hold_state(t, a, closed_jaws(a.grip), i0, i1)
-    return None if state is None else model.hold_symbols().get(state)
+class HoldReader:
+    """The hold rule (module docstring) on one demonstration: which hold primitive a stretch of
+    an arm is. The gripper states' closed levels and the model's holds are read once."""
+
+    def __init__(self, model: HierarchicalModel, demo: Demonstration) -> None:
+        self.demo = demo
+        self.t = np.asarray(demo.t, dtype=np.float64)
+        self.symbols = model.hold_symbols()
+        self._closed = {arm: closed_jaws(a.grip) for arm, a in demo.arms.items()}
+
+    def hold(self, arm: str, t0: float, t1: float) -> str | None:
+        """The hold primitive that samples t0..t1 s of `arm` are, or None when they move or
+        no hold has their gripper states."""
+        i0 = int(np.searchsorted(self.t, t0))
+        i1 = min(int(np.searchsorted(self.t, t1)), len(self.t) - 1)
+        state = hold_state(self.t, self.demo.arms[arm], self._closed[arm], i0, i1)
+        return None if state is None else self.symbols.get(state)
 
 
 def _spans(
@@ -119,21 +127,15 @@ def _spans(
     """The decoded runs as spans, after the hold rule (module docstring)."""
     spans: list[PrimitiveSpan] = []
     last_run = (-1, "")  # (run index, arm) of the last span
-    holds = model.hold_symbols()
-    tt = np.asarray(demo.t, dtype=np.float64)
-    cuts = piece_cuts(demo) if holds else np.zeros(0)
+    holds = HoldReader(model, demo)
+    cuts = piece_cuts(demo) if holds.symbols else np.zeros(0)
     for arm, (t, runs) in decoded.items():
-        a = demo.arms[arm]
-        closed = closed_jaws(a.grip)
         for k, r in enumerate(runs):
             t0 = float(demo.t[0] if r.start == 0 else t[r.start - 1])
             t1 = float(t[r.end - 1])
             edges = [t0, *cuts[(cuts > t0) & (cuts < t1)].tolist(), t1]
             for p0, p1 in zip(edges[:-1], edges[1:], strict=True):
-                i0 = int(np.searchsorted(tt, p0))
-                i1 = min(int(np.searchsorted(tt, p1)), len(tt) - 1)
-                state = hold_state(tt, a, closed, i0, i1)
-                name = holds.get(state, r.symbol) if state is not None else r.symbol
+                name = holds.hold(arm, p0, p1) or r.symbol
                 if name == REST:
                     continue
                 last = spans[-1] if spans else None

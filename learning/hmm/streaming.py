@@ -150,19 +150,20 @@ class StreamingRecognizer:
         d = self.matcher.distances(complete=finished)
         ll = self.log_likelihoods(finished=finished)
         top = max(ll.values())
-        v = np.array(
+        return self._ranked(
             [-d.get(k, 0.0) / TAU + WORD_WEIGHT * self.weight * (ll[k] - top) for k in self.skills]
         )
-        p = np.exp(v - np.max(v))
-        p /= p.sum()
-        order = np.argsort(-p, kind="stable")
-        return {self.skills[i]: float(p[i]) for i in order}
 
     def word_posterior(self, *, finished: bool = False) -> dict[str, float]:
         """Skill -> posterior of the skill composites' forward filters (first-order word
         models) alone, best first."""
         ll = self.log_likelihoods(finished=finished)
-        v = self.weight * np.array([ll[k] for k in self.skills])
+        return self._ranked([self.weight * ll[k] for k in self.skills])
+
+    def _ranked(self, log_scores: list[float]) -> dict[str, float]:
+        """Skill -> probability proportional to exp(score), one score per skill in `skills`
+        order, best first."""
+        v = np.asarray(log_scores, dtype=np.float64)
         p = np.exp(v - np.max(v))
         p /= p.sum()
         order = np.argsort(-p, kind="stable")
