@@ -3,14 +3,18 @@
 For each task, runs seeds 0..N-1 (with variation) in parallel processes and prints one line per
 demo, then per task the success rate, the mean simulated duration, and the wall time per demo
 normalized to 30 s of simulation on one core (the issue's bar: 10 s or less). Ends with one line
-of JSON. Usage: python bench/demo_success.py [--seeds 20] [--workers 2] [--tasks knot2,...].
+of JSON. Usage: python bench/demo_success.py [--seeds 20] [--workers 2] [--tasks knot2,...]
+[--keep DIR] (`--keep` writes the recordings there, for the learning benches, instead of a
+temporary directory).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -23,9 +27,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--tasks", default=",".join(TASKS))
+    parser.add_argument("--keep", type=Path, help="keep the recordings in this directory")
     args = parser.parse_args()
     figures: dict[str, float] = {}
-    with tempfile.TemporaryDirectory() as out:
+    with contextlib.ExitStack() as stack:
+        out = str(args.keep) if args.keep else stack.enter_context(tempfile.TemporaryDirectory())
+        if args.keep:
+            args.keep.mkdir(parents=True, exist_ok=True)
         for task in args.tasks.split(","):
             results: list[DemoResult] = run_demos(
                 task,
