@@ -15,10 +15,10 @@ Usage: python bench/segmentation.py [DIR ...]
 
 from __future__ import annotations
 
+import argparse
 import glob
 import json
 import os
-import sys
 import time
 from collections import defaultdict
 from collections.abc import Mapping
@@ -80,8 +80,14 @@ def reference(rec) -> np.ndarray:  # noqa: ANN001
 
 
 def main() -> None:
-    dirs = sys.argv[1:] or ["recordings/samples"]
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "dirs", nargs="*", default=["recordings/samples"], help="directories of recordings"
+    )
+    dirs = parser.parse_args().dirs
     files = sorted(f for d in dirs for f in glob.glob(os.path.join(d, "*.mcap")))
+    if not files:  # no data is no score, not a perfect one
+        parser.error(f"no .mcap recordings in {', '.join(dirs)}")
     per_task: dict[str, list[BoundaryScore]] = defaultdict(lambda: [BoundaryScore(0, 0, 0)] * 2)
     times = [0.0, 0.0]
     for f in files:
