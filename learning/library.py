@@ -23,6 +23,7 @@ from learning.primitives import (
     curve_distance,
     describe_segment,
     geodesic_angles,
+    pooled_spread,
 )
 from learning.segmentation import detect_boundaries
 
@@ -117,6 +118,14 @@ class Library:
     log: list[Change] = field(default_factory=list)
     next_id: int = 1
     config: LibraryConfig = field(default_factory=LibraryConfig)
+    _prior: float | None = field(default=None, init=False, repr=False, compare=False)
+
+    def prior_spread(self) -> float:
+        """The primitives' prior spread (`pooled_spread`), as the library stood after the last
+        demonstration it learned (computed once per demonstration)."""
+        if self._prior is None:
+            self._prior = pooled_spread(self.primitives.values())
+        return self._prior
 
     def _pieces(self, demo: Demonstration) -> list[_ArmPieces]:
         """Per arm, the sample ranges between consecutive boundaries (shared by the arms)."""
@@ -209,7 +218,7 @@ class Library:
         p, d = self.best_match(seg)
         if p is None:
             return None, d, 0.0
-        tau = self.config.threshold_scale * p.threshold()
+        tau = self.config.threshold_scale * p.threshold(self.prior_spread())
         return (p if d <= tau else None), d, tau
 
     def learn(self, demo: Demonstration) -> list[Change]:
@@ -250,6 +259,7 @@ class Library:
                 )
         self._update_values(demo, before, matched)
         changes += self._fuse(demo.name) + self._split(demo.name) + self._prune(demo.name)
+        self._prior = None
         self.demos.append(demo.name)
         self.log += changes
         return changes
@@ -373,7 +383,7 @@ class Library:
                     "value": p.value,
                     "updates": p.updates,
                     "grip": list(p.grip),
-                    "threshold": p.threshold(),
+                    "threshold": p.threshold(self.prior_spread()),
                     "ranges": {k: list(v) for k, v in p.ranges().items()},
                 }
                 for p in self.primitives.values()

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,12 +40,14 @@ DURATION_WEIGHT = 0.5  # per unit of |log duration ratio|
 MAX_DURATION_RATIO = 2.0  # beyond this a segment cannot be an instance
 GRIP_CLOSED_FRACTION = 0.5  # jaw opening below this fraction of the demo's range is closed
 # Adaptive match threshold (`Primitive.threshold`): THRESHOLD_K x the RMS distance of the
-# instances to their mean, with a prior of PRIOR_INSTANCES pseudo-instances at PRIOR_SPREAD so
-# that a primitive seen once or twice is neither blind nor greedy; THRESHOLD_INIT is what a
-# one-instance primitive gets.
+# instances to their mean, with a prior of PRIOR_INSTANCES pseudo-instances at a prior spread so
+# that a primitive seen once or twice is neither blind nor greedy. The prior spread is the
+# library's own (`pooled_spread`: the primitives seen PRIOR_MIN_INSTANCES times or more), or
+# PRIOR_SPREAD while it has none; THRESHOLD_INIT is what a one-instance primitive then gets.
 THRESHOLD_K = 2.5
 PRIOR_SPREAD = 0.25  # dimensionless, as curve_distance
 PRIOR_INSTANCES = 2
+PRIOR_MIN_INSTANCES = 3  # instances a primitive needs for its spread to count in the prior
 THRESHOLD_MIN = 0.2
 THRESHOLD_MAX = 0.9
 THRESHOLD_INIT = float(
@@ -344,13 +347,14 @@ class Primitive:
         m = self.mean()
         return np.array([curve_distance(s, m) for s in self.instances])
 
-    def threshold(self) -> float:
+    def threshold(self, prior_spread: float = PRIOR_SPREAD) -> float:
         """Adaptive match threshold: `THRESHOLD_K` x the RMS of the instances' distances to
-        the mean, shrunk towards `PRIOR_SPREAD` as if `PRIOR_INSTANCES` more instances had
-        that distance, clipped to [`THRESHOLD_MIN`, `THRESHOLD_MAX`]."""
+        the mean, shrunk towards `prior_spread` (the library's `pooled_spread`) as if
+        `PRIOR_INSTANCES` more instances had that distance, clipped to [`THRESHOLD_MIN`,
+        `THRESHOLD_MAX`]."""
         d = self.spread() if len(self.instances) > 1 else np.zeros(1)
         rms = np.sqrt(
-            (PRIOR_INSTANCES * PRIOR_SPREAD**2 + np.sum(d**2)) / (PRIOR_INSTANCES + d.size)
+            (PRIOR_INSTANCES * prior_spread**2 + np.sum(d**2)) / (PRIOR_INSTANCES + d.size)
         )
         return float(np.clip(THRESHOLD_K * rms, THRESHOLD_MIN, THRESHOLD_MAX))
 
@@ -358,3 +362,20 @@ class Primitive:
         """Take `seg` as a new instance (rotated onto the current mean)."""
         self.instances.append(align_to(seg, self.mean().pos))
         self.instance_skills.append(skill)
+
+
+def pooled_spread(primitives: Iterable[Primitive]) -> float:
+    """The prior spread of a library: the RMS distance of the instances to their mean over
+    the motion primitives (holds are 0 apart) with at least `PRIOR_MIN_INSTANCES` instances,
+    and at least `PRIOR_SPREAD`. How far apart instances of one primitive lie depends on the
+    task (a servoed knot step varies more than a handover's grasp), so a primitive seen once
+    takes the spread its library has seen; never less than the default, for a primitive seen
+    once cannot know it is a tight one (its own instances tighten it)."""
+    squares = [
+        p.spread() ** 2
+        for p in primitives
+        if len(p.instances) >= PRIOR_MIN_INSTANCES and not p.instances[0].still
+    ]
+    if not squares:
+        return PRIOR_SPREAD
+    return max(PRIOR_SPREAD, float(np.sqrt(np.mean(np.concatenate(squares)))))

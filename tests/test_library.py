@@ -201,7 +201,7 @@ def test_decompose_joins_pieces_that_a_stop_split() -> None:
     demo = stopped_arc_demo()
     pieces = [s for s in lib.segments(demo) if not s.still]
     assert len(pieces) == 2
-    assert all(lib.best_match(s)[1] > arc.threshold() for s in pieces)
+    assert all(lib.best_match(s)[1] > arc.threshold(lib.prior_spread()) for s in pieces)
     runs = [r for r in lib.decompose(demo) if not r.segment.still]
     assert [(r.primitive, r.pieces) for r in runs] == [(arc.id, 2)]
     assert runs[0].distance < runs[0].threshold

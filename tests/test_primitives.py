@@ -8,12 +8,14 @@ from numpy.polynomial import legendre
 from scipy.spatial.transform import Rotation
 
 from learning.primitives import (
+    PRIOR_SPREAD,
     THRESHOLD_INIT,
     Primitive,
     PrimitiveError,
     canonical_frame,
     curve_distance,
     describe_segment,
+    pooled_spread,
 )
 
 
@@ -92,6 +94,26 @@ def test_primitive_mean_ranges_threshold_and_legendre_fit() -> None:
     fit = np.column_stack([legendre.legval(u, coef["pos"][:, k]) for k in range(3)])
     # m: the 2e-4 m noise of the instances dominates; a degree-7 series follows the arc itself
     assert np.max(np.abs(fit - p.mean().pos)) < 5e-4
+
+
+def test_a_primitive_seen_once_takes_its_librarys_spread() -> None:
+    """The prior spread is the RMS instance-to-mean distance of the library's primitives seen
+    three times or more: widely spread primitives widen a new one's threshold; tight ones do
+    not tighten it below the default prior."""
+    t, pos, quat, force = arc()
+    # the same arc, smaller and faster or larger and slower
+    slow = [describe_segment(t * s, pos * s, quat, force, (False, False)) for s in (0.7, 1.0, 1.4)]
+    wide = Primitive(1, [slow[0]], ["reach"])
+    for s in slow[1:]:
+        wide.add(s, "reach")
+    d = wide.spread()
+    seen_once = Primitive(2, [describe_segment(t, pos[::-1], quat, force, (False, False))], ["x"])
+    assert pooled_spread([wide, seen_once]) == pytest.approx(np.sqrt(np.mean(d**2)), rel=1e-12)
+    assert pooled_spread([wide, seen_once]) > PRIOR_SPREAD
+    assert pooled_spread([seen_once]) == PRIOR_SPREAD  # no primitive seen three times
+    spread = 0.4  # a library of servoed knot steps measured 0.30-0.43
+    assert seen_once.threshold(spread) == pytest.approx(2.5 * spread * np.sqrt(2 / 3))
+    assert seen_once.threshold(spread) > seen_once.threshold() == THRESHOLD_INIT
 
 
 def test_short_segment_is_refused() -> None:
