@@ -32,6 +32,11 @@ WIND_HEIGHT_ONE_THROW = 0.010  # m, the same for a single throw (under 1.5 turns
 #   (knot1 tied on none of seeds 0-11), at 10 mm 0.4-9 mm up the jaws. A second turn stacks
 #   above the first by itself (knot2 at 10 mm: no more knots)
 ONE_THROW_TURNS = 1.5  # turns below which a winding is a single throw
+WIND_ENOUGH_ONE_THROW = 0.78  # turns: a single throw wound less than this when its circle ends
+#   goes on round (issue 3's bar, 0.75, and a margin for the 10 ms sampling): knot1 seeds 10
+#   and 11 ended at 0.71 and wind 0.83 and 0.92 with 0.03 and 0.08 turns more. Not for two
+#   throws: knot2 seed 10 (1.47) circled 0.3 turns more and lost its coil (1.46, 0.13 at the end)
+WIND_MORE = 0.3  # turns circled on at most
 
 
 def thread_heading(ctx: TaskContext, bead: int) -> float:
@@ -212,11 +217,14 @@ def wind(
     instrument; the roll joint allows about 1.5 turns of that (`roll_budget` rad, wound up by a
     grasp with `approach_turn=pi`), so the rest is spread over the circle. The winder circles
     `height` m above the pad (default WIND_HEIGHT, or WIND_HEIGHT_ONE_THROW for a single
-    throw). Leaves the peak and final winding (turns) in ctx.notes["winding_turns"] and
-    ["winding_turns_end"].
+    throw). A single throw wound less than WIND_ENOUGH_ONE_THROW turns when the circle ends goes
+    on round, WIND_MORE turns at most. Leaves the peak and final winding (turns) in
+    ctx.notes["winding_turns"] and ["winding_turns_end"], the turns circled on in
+    ["winding_more_turns"].
     """
+    one_throw = turns < ONE_THROW_TURNS
     if height is None:
-        height = WIND_HEIGHT_ONE_THROW if turns < ONE_THROW_TURNS else WIND_HEIGHT
+        height = WIND_HEIGHT_ONE_THROW if one_throw else WIND_HEIGHT
 
     def phase(ctx: TaskContext) -> Iterator[None]:
         cx, cy = ctx.notes["jaw_x"], ctx.notes["jaw_y"]
@@ -243,6 +251,17 @@ def wind(
             if k % 10 == 0:
                 peak = max(peak, abs(jaw_winding(ctx.workcell, other, ctx.layout)))
             yield
+        enough = WIND_ENOUGH_ONE_THROW if one_throw else 0.0
+        extra = 0  # ticks circled on: an operator watching goes round until it is wound enough
+        while peak < enough and extra < WIND_MORE * ctx.duration(period) * 1000:
+            extra += 1
+            pos, yaw = pose(az0 + sweep * (1 + extra / n), height)
+            ctx.targets[winder].position = pos
+            ctx.targets[winder].rotation = jaws_down(yaw - offset)
+            if extra % 10 == 0:
+                peak = max(peak, abs(jaw_winding(ctx.workcell, other, ctx.layout)))
+            yield
+        ctx.notes["winding_more_turns"] = extra / (ctx.duration(period) * 1000)
         ctx.wait()  # the circle is done: watch the winding settle (not part of the motion)
         for k in range(round(0.3 / 0.001)):
             if k % 10 == 0:
