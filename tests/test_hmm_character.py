@@ -27,8 +27,9 @@ def test_left_to_right_topology_and_state_count_from_data():
     assert np.all(np.tril(c.transmat, -1) == 0.0)  # never back
     assert np.all(np.triu(c.transmat, 2) == 0.0)  # never skips a state
     np.testing.assert_allclose(c.transmat.sum(axis=1), 1.0, atol=1e-12)
-    assert c.n_states == 3  # BIC finds the three levels
-    np.testing.assert_allclose(c.means[:, 0], [-3.0, 0.0, 3.0], atol=0.2)
+    levels = np.unique(c.means[:, 0])  # the first state's copies share its emission
+    assert len(levels) == 3  # BIC finds the three levels
+    np.testing.assert_allclose(levels, [-3.0, 0.0, 3.0], atol=0.2)
     assert 0.02 < c.exit_prob < 0.2  # about 1 / (50 / 3) observations in the last state
 
 
@@ -53,3 +54,34 @@ def test_isolated_instances_are_recognized():
             best = recognize_isolated(models, _instance(rng, v, int(rng.integers(30, 70))))[0][0]
             hits += best == k
     assert hits == 30
+
+
+def _stay_log_probs(c, n_max: int) -> np.ndarray:
+    """log P(the first emission level lasts exactly n observations), n = 1..n_max."""
+    copies = int(np.sum(np.all(c.means == c.means[0], axis=1)))
+    a = c.transmat[:copies, :copies]
+    p = np.zeros(copies)
+    p[0] = 1.0
+    out = []
+    for _ in range(n_max):
+        out.append(p[-1] * c.transmat[copies - 1, copies])  # leave the last copy now
+        p = p @ a
+    return np.log(np.maximum(out, 1e-300))
+
+
+def test_the_first_state_lasts_as_long_as_in_the_instances():
+    """Instances spend 12-16 observations in the first level: the chain of copies makes about
+    that duration likely and a stay of 80 (a long rest explained by a motion's start) far less
+    likely than a single geometric state with the same mean would."""
+    rng = np.random.default_rng(4)
+    seqs = [_instance(rng, [-3.0, 3.0], int(rng.integers(24, 33))) for _ in range(8)]
+    c = fit_character("p1", seqs)
+    copies = int(np.sum(np.all(c.means == c.means[0], axis=1)))
+    assert copies >= 3
+    stay = _stay_log_probs(c, 80)
+    mean = float(np.sum(np.arange(1, 81) * np.exp(stay)))
+    assert 12.0 <= mean <= 16.0
+    geometric = np.log(1 / mean) + 79 * np.log(1 - 1 / mean)  # P(80) with that mean
+    assert stay[79] < geometric - 10.0
+    assert int(np.argmax(stay)) + 1 > 6  # the likeliest stay is not one observation
+

@@ -10,6 +10,16 @@ motion. The number of states is the candidate of `state_candidates` with the low
 
 The last state leaves the primitive with `exit_prob` per observation, 1 / the mean number of
 observations the instances spend in it (Viterbi), which the continuous decoder needs.
+
+The first state of a chain of two or more is then replaced by a chain of k copies (same
+emission, `_erlang_first_state`), k and the copies' self-loop matched to the mean and variance
+of the instances' stays in it (Viterbi): a negative binomial duration instead of a geometric
+one. A motion starts from rest, so its first state is a slow, nearly still one, fitted on one
+arm in one context and sharper there than the hold pooled over every rest; with a geometric
+duration it could explain seconds of rest at a few nats' cost (an arm resting at the end of a
+handover was read as the start of handover_back's next grasp, which the handover skill pays
+for once, and the demonstration went to handover_back). A first state the instances leave
+after 5-9 observations now cannot stay 80.
 """
 
 from __future__ import annotations
@@ -32,6 +42,7 @@ FIT_ITER = 25  # Baum-Welch iterations
 FIT_TOL = 1e-3  # convergence on log-likelihood
 SEED = 0
 LOG_LENGTH_FLOOR = 0.15  # std of log length for a primitive seen once or always alike
+MAX_FIRST_COPIES = 6  # copies of the first state at most (each adds a state to every composite)
 
 
 @dataclass(frozen=True)
@@ -213,20 +224,59 @@ def fit_character(name: str, sequences: Sequence[np.ndarray]) -> CharacterHMM:
     trans = np.asarray(m.transmat_) * (np.eye(n) + np.eye(n, k=1))  # the zeros stay exact
     trans /= trans.sum(axis=1, keepdims=True)
     last = n - 1
-    in_last = [float(np.sum(m.predict(s) == last)) for s in seqs]
+    paths = [m.predict(s) for s in seqs]
+    in_last = [float(np.sum(z == last)) for z in paths]
     exit_prob = 1.0 / max(float(np.mean(in_last)), 1.0)
     log_len = np.log([len(s) for s in every])
+    start = np.asarray(m.startprob_, dtype=np.float64)
+    means = np.asarray(m.means_, dtype=np.float64)
+    variances = np.maximum(np.asarray(m._covars_, dtype=np.float64), MIN_VAR)
+    if n >= 2:
+        stays = np.array([np.sum(z == 0) for z in paths], dtype=np.float64)
+        start, trans, means, variances = _erlang_first_state(
+            start, trans, means, variances, stays
+        )
     return CharacterHMM(
         name=name,
-        startprob=np.asarray(m.startprob_, dtype=np.float64),
+        startprob=start,
         transmat=trans,
-        means=np.asarray(m.means_, dtype=np.float64),
-        variances=np.maximum(np.asarray(m._covars_, dtype=np.float64), MIN_VAR),
+        means=means,
+        variances=variances,
         exit_prob=exit_prob,
         bic=float(bic),
         n_obs=int(sum(len(s) for s in seqs)),
         log_length=(float(log_len.mean()), max(float(log_len.std()), LOG_LENGTH_FLOOR)),
     )
+
+
+def _erlang_first_state(
+    start: np.ndarray,
+    trans: np.ndarray,
+    means: np.ndarray,
+    variances: np.ndarray,
+    stays: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Replace state 0 of a left-to-right chain by k copies in a row, each staying with
+    probability a: the stay in it is then a sum of k geometric ones (negative binomial, mean
+    k / (1 - a), variance k a / (1 - a)^2), matched to the mean m and variance v of `stays`
+    (observations the instances spent in it): k = m^2 / (v + m), a = 1 - k / m, k rounded and
+    clipped to [1, `MAX_FIRST_COPIES`]. Unchanged when k is 1."""
+    m = float(np.mean(stays))
+    v = float(np.var(stays))
+    k = int(np.clip(round(m * m / (v + m)) if m > 0 else 1, 1, MAX_FIRST_COPIES))
+    if k <= 1:
+        return start, trans, means, variances
+    a = max(1.0 - k / m, 0.0)
+    n = len(start)
+    out = np.zeros((n + k - 1, n + k - 1))
+    for i in range(k):
+        out[i, i] = a
+        out[i, i + 1] = 1.0 - a  # the last copy steps to the old state 1
+    out[k:, k:] = trans[1:, 1:]
+    first = np.zeros(n + k - 1)
+    first[0] = 1.0
+    rows = np.r_[np.zeros(k, dtype=int), np.arange(1, n)]
+    return first, out, means[rows], variances[rows]
 
 
 def recognize_isolated(models: Sequence[CharacterHMM], x: np.ndarray) -> list[tuple[str, float]]:
