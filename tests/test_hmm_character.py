@@ -84,4 +84,3 @@ def test_the_first_state_lasts_as_long_as_in_the_instances():
     geometric = np.log(1 / mean) + 79 * np.log(1 - 1 / mean)  # P(80) with that mean
     assert stay[79] < geometric - 10.0
     assert int(np.argmax(stay)) + 1 > 6  # the likeliest stay is not one observation
-

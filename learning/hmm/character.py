@@ -233,9 +233,7 @@ def fit_character(name: str, sequences: Sequence[np.ndarray]) -> CharacterHMM:
     variances = np.maximum(np.asarray(m._covars_, dtype=np.float64), MIN_VAR)
     if n >= 2:
         stays = np.array([np.sum(z == 0) for z in paths], dtype=np.float64)
-        start, trans, means, variances = _erlang_first_state(
-            start, trans, means, variances, stays
-        )
+        start, trans, means, variances = _erlang_first_state(start, trans, means, variances, stays)
     return CharacterHMM(
         name=name,
         startprob=start,
