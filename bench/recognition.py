@@ -31,7 +31,11 @@ stripped). The scripted labels of the unstripped recordings are read here, for e
   for the wrong skill. `first_sure` is the first time the on-line posterior of the right skill
   reached the threshold at all (it may have left it again); "first sure within bar" counts the
   knot demos whose first_sure falls 0-`LAG_BAR_S` after the divergence (a weaker reading of
-  the bar: right when they part, whatever comes later).
+  the bar: right when they part, whatever comes later). "Not sure while identical" counts the
+  knot demos whose posterior did not reach the threshold before the first sample at which the
+  twins differ at all (the literal "stays ambiguous while they are the same": the 1 mm / 5
+  degree divergence comes 0.2-0.3 s later, and a recognizer sure in between has seen a real
+  difference); beside it the share first sure 0-`LAG_BAR_S` after that first difference.
 
 Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4]
        [--tasks handover,handover_back,knot1,knot2] [--save LIB | --load LIB]
@@ -66,12 +70,16 @@ TASKS = ("handover", "handover_back", "knot1", "knot2")
 LAG_BAR_S = 1.0  # s, "as soon as they diverge": unambiguous at most this long after
 DIVERGE_POS_M = 0.001  # m, tip distance from the same-seed twin that counts as diverged
 DIVERGE_ANGLE_DEG = 5.0  # deg, tip rotation from the twin that counts as diverged
+# the first sample at which the twins differ at all (they are bit-identical before it)
+DIFFER_POS_M, DIFFER_ANGLE_DEG = 1e-9, 1e-6
 
 
-def measured_divergence(path: Path) -> float | None:
-    """First time (s) a knot1 (knot2) recording's tips leave those of the knot2 (knot1)
-    recording of the same seed beside it (module docstring); None without that twin or if
-    they never part."""
+def measured_divergence(
+    path: Path, pos_m: float = DIVERGE_POS_M, angle_deg: float = DIVERGE_ANGLE_DEG
+) -> float | None:
+    """First time (s) a knot1 (knot2) recording's tips are more than `pos_m` m or `angle_deg`
+    degrees from those of the knot2 (knot1) recording of the same seed beside it (module
+    docstring); None without that twin or if they never part."""
     task, rest = path.name.split("_seed", 1)
     other = {"knot1": "knot2", "knot2": "knot1"}.get(task)
     twin = path.with_name(f"{other}_seed{rest}")
@@ -93,7 +101,7 @@ def measured_divergence(path: Path) -> float | None:
                 np.asarray(b.field(f"{arm}/tip_quat"))[:n],
             )
         )
-        apart |= (dp > DIVERGE_POS_M) | (angle > DIVERGE_ANGLE_DEG)
+        apart |= (dp > pos_m) | (angle > angle_deg)
     hit = np.flatnonzero(apart)
     return float(np.asarray(a.t)[hit[0]]) if len(hit) else None
 
@@ -216,6 +224,7 @@ def evaluate(
         out.update(
             divergence_s=div,
             divergence_kind=div_kind,
+            first_difference_s=measured_divergence(path, DIFFER_POS_M, DIFFER_ANGLE_DEG),
             wind_start_s=wind["start_s"],
             first_sure_s=float(r.t[sure[0]]) if len(sure) else None,
             lag_s=None
@@ -290,7 +299,8 @@ def main() -> None:
                     f"  diverge {row['divergence_s']:.2f} s ({row['divergence_kind']}; wind "
                     f"from {row['wind_start_s']:.2f} s), unambiguous "
                     f"{fmt(row['unambiguous_at_s'])} s (lag {fmt(row['lag_s'])}), first sure "
-                    f"{fmt(row['first_sure_s'])} s"
+                    f"{fmt(row['first_sure_s'])} s, identical until "
+                    f"{fmt(row['first_difference_s'])} s"
                 )
             print(
                 f"{row['name']:28s} primitives {row['right']}/{row['ref_segments']} "
@@ -334,6 +344,29 @@ def main() -> None:
                 [
                     r["first_sure_s"] is not None
                     and 0 <= r["first_sure_s"] - r["divergence_s"] <= LAG_BAR_S
+                    for r in knots
+                ]
+            ),
+            1,
+        ),
+        "knot_not_sure_while_identical_pct": round(
+            100
+            * np.mean(
+                [
+                    r["first_difference_s"] is not None
+                    and (r["first_sure_s"] is None or r["first_sure_s"] >= r["first_difference_s"])
+                    for r in knots
+                ]
+            ),
+            1,
+        ),
+        "knot_first_sure_within_bar_of_difference_pct": round(
+            100
+            * np.mean(
+                [
+                    r["first_sure_s"] is not None
+                    and r["first_difference_s"] is not None
+                    and 0 <= r["first_sure_s"] - r["first_difference_s"] <= LAG_BAR_S
                     for r in knots
                 ]
             ),
