@@ -20,14 +20,14 @@ tail in the slot between its two jaws, and the wound arm backs out upward throug
 loops are stripped off the jaw ends onto the tail, which passes the slot untouched. The holder
 then takes the standing strand (stitch side) beside the knot and both pull apart at a held
 force and let go. Each phase names its motions (`ctx.step`: lay_tail, line_up, grasp,
-slide_in; let_go_tail, fork, strip, unfork, take_standing; lower, pull), the ground truth the
-segmentation and discovery benches score against. World frame, metres, seconds, newtons,
-radians.
+slide_in; let_go_tail, fork, strip, unfork, press_again, take_standing; lower, pull), the
+ground truth the segmentation and discovery benches score against. World frame, metres,
+seconds, newtons, radians.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 
 import numpy as np
 
@@ -79,6 +79,10 @@ STRIP = 0.018  # m the wound arm backs out through the fork (loops start up to 1
 STRIP_STEP = 0.003  # m further, each time the loops are still on the jaws after backing out
 STRIP_MORE = 4  # such steps at most
 STRIPPED_TURNS = 0.5  # turns around the jaws below which the loops are off them
+STRIP_TRIES = 2  # forks and strips of a single loop: one that rode up with the jaws (STRIPPED_TURNS
+#   or more still on them) is pressed back on the pad with them and stripped again (knot1 seed
+#   2 ties). Not a coil: the tail threaded through it still counts as wound after a good strip,
+#   and knot2 seed 0, stripped twice, no longer tied
 STANDING_NEAR = 0.006  # m (horizontal) from the wound jaw axis within which the thread is knot
 STANDING_FAR = 0.010  # m: the holder takes the standing strand at least this far from the knot
 STANDING_LOW = 0.002  # m: and where it lies on the pad (bead centre below this): the knot, on
@@ -279,6 +283,42 @@ def _standing_bead(ctx: TaskContext, wound: str) -> int:
     return max(1, int(far[-1])) if len(far) else max(1, knot - 5)
 
 
+def _fork_and_strip(ctx: TaskContext, holder: str, wound: str) -> Generator[None, None, bool]:
+    """The holder's open jaws across the wound jaws just above the loops, the wound arm backs out
+    through them and the holder moves away. Returns (as a generator) whether the fork was
+    reachable; if not, the wound arm backs out anyway and the tie fails visibly."""
+    pivot, z = winding_axis(ctx.workcell, wound)
+    nodes = ctx.layout.nodes(ctx.workcell)
+    tail = int(ctx.notes.get("tail_bead", ctx.layout.segments - 4))
+    coil = [b for b in loop_beads(ctx, wound) if b < tail]
+    top = float(nodes[coil, 2].max()) if coil else pivot[2]
+    crossing = pivot + (top + FORK_CLEAR - pivot[2]) / z[2] * z
+    coiled = ctx.notes.get("winding_turns", 0.0) >= COIL_TURNS
+    fork = _fork_pose(ctx, holder, wound, crossing, FORK_AT_COIL if coiled else FORK_AT)
+    ctx.notes["fork_reached"] = float(fork is not None)
+    axis = ctx.targets[wound].rotation[:, 2]
+    if fork is None:
+        ctx.step("strip")
+        yield from move(ctx, wound, ctx.targets[wound].position - STRIP * axis, None, 2.5)
+        return False
+    tip, rotation = fork
+    out = tip - FORK_APPROACH * rotation[:, 2]
+    ctx.step("fork")
+    yield from move(ctx, holder, out + [0.0, 0.0, ABOVE_BEAD], rotation, 1.0)
+    yield from move(ctx, holder, out, rotation, 0.4)
+    yield from move(ctx, holder, tip, rotation, 0.6)
+    ctx.step("strip")
+    yield from move(ctx, wound, ctx.targets[wound].position - STRIP * axis, None, 2.5)
+    for _ in range(STRIP_MORE):  # the loops may hold the jaws back: watch and go on
+        if abs(jaw_winding(ctx.workcell, wound, ctx.layout)) < STRIPPED_TURNS:
+            break
+        back = ctx.targets[wound].position - STRIP_STEP * axis
+        yield from move(ctx, wound, back, None, 0.5)
+    ctx.step("unfork")
+    yield from move(ctx, holder, out + [0.0, 0.0, ABOVE_BEAD], rotation, 0.8)
+    return True
+
+
 def pull_through(holder: str, wound: str) -> Phase:
     """The holder lets go of the tail and holds its open jaws level across the wound jaws just
     above the loops, the held tail in the slot between them; the wound arm backs out through
@@ -289,35 +329,18 @@ def pull_through(holder: str, wound: str) -> Phase:
         ctx.step("let_go_tail")
         yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={holder: False})
         yield from move(ctx, holder, ctx.targets[holder].position + [0.0, 0.0, RISE], None, 0.6)
-        pivot, z = winding_axis(ctx.workcell, wound)
-        nodes = ctx.layout.nodes(ctx.workcell)
-        tail = int(ctx.notes.get("tail_bead", ctx.layout.segments - 4))
-        coil = [b for b in loop_beads(ctx, wound) if b < tail]
-        top = float(nodes[coil, 2].max()) if coil else pivot[2]
-        crossing = pivot + (top + FORK_CLEAR - pivot[2]) / z[2] * z
+        pressed = ctx.targets[wound].position.copy()
         coiled = ctx.notes.get("winding_turns", 0.0) >= COIL_TURNS
-        fork = _fork_pose(ctx, holder, wound, crossing, FORK_AT_COIL if coiled else FORK_AT)
-        ctx.notes["fork_reached"] = float(fork is not None)
-        axis = ctx.targets[wound].rotation[:, 2]
-        if fork is not None:
-            tip, rotation = fork
-            out = tip - FORK_APPROACH * rotation[:, 2]
-            ctx.step("fork")
-            yield from move(ctx, holder, out + [0.0, 0.0, ABOVE_BEAD], rotation, 1.0)
-            yield from move(ctx, holder, out, rotation, 0.4)
-            yield from move(ctx, holder, tip, rotation, 0.6)
-            ctx.step("strip")
-            yield from move(ctx, wound, ctx.targets[wound].position - STRIP * axis, None, 2.5)
-            for _ in range(STRIP_MORE):  # the loops may hold the jaws back: watch and go on
-                if abs(jaw_winding(ctx.workcell, wound, ctx.layout)) < STRIPPED_TURNS:
-                    break
-                back = ctx.targets[wound].position - STRIP_STEP * axis
-                yield from move(ctx, wound, back, None, 0.5)
-            ctx.step("unfork")
-            yield from move(ctx, holder, out + [0.0, 0.0, ABOVE_BEAD], rotation, 0.8)
-        else:  # the loops would ride up: back out anyway, the tie fails visibly
-            ctx.step("strip")
-            yield from move(ctx, wound, ctx.targets[wound].position - STRIP * axis, None, 2.5)
+        for attempt in range(1 if coiled else STRIP_TRIES):
+            if attempt:
+                # the loop rode up with the jaws: down onto the pad with it, fork and strip again
+                ctx.step("press_again")
+                yield from move(ctx, wound, pressed, None, 1.5)
+            forked = yield from _fork_and_strip(ctx, holder, wound)
+            stripped = abs(jaw_winding(ctx.workcell, wound, ctx.layout)) < STRIPPED_TURNS
+            if not forked or stripped:
+                break
+        ctx.notes["strip_attempts"] = attempt + 1
         for _ in range(STANDING_TRIES):
             ctx.step("take_standing")
             bead = _standing_bead(ctx, wound)
