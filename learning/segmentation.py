@@ -2,8 +2,9 @@
 
 Cues, each found with a threshold taken from the demonstration itself:
 
-- dwell: every arm still (low-passed tip speed below `STILL_FRACTION` of the demonstration's
-  robust peak speed) for at least `MIN_DWELL_S`; its edges are the stop and the restart;
+- dwell: every arm still (low-passed tip speed below `STILL_FRACTION` of the robust peak speed
+  of the demonstration so far, `_running_peak`) for at least `MIN_DWELL_S`; its edges are the
+  stop and the restart;
 - gripper: the jaw opening crossing half-way between its robust closed and open levels, with
   hysteresis; a closing ends a primitive when the jaws have closed, an opening starts one;
 - force: the force magnitude crossing median + `MAD_K` x MAD (onset) and back (release);
@@ -34,7 +35,9 @@ from learning.exceptions import LearningError
 
 SPEED_CUTOFF_HZ = 3.0  # Hz, zero-phase low-pass of the tips: below the 8-12 Hz tremor band
 STILL_FRACTION = 0.05  # of the robust peak speed: below it an arm is still
-PEAK_PERCENTILE = 95.0  # percentile of the speed taken as the demonstration's peak
+PEAK_PERCENTILE = 95.0  # percentile of the speed taken as the demonstration's peak ...
+PEAK_WARMUP_S = 2.0  # ... over the samples so far, at least the first this many seconds
+PEAK_STEP_S = 0.1  # s between re-readings of that peak
 MIN_DWELL_S = 0.03  # s, shortest dwell; the instant zero between two sub-moves is shorter
 MIN_PRIMITIVE_S = 0.1  # s, boundaries closer than this are one boundary
 GRIP_HYSTERESIS = 0.15  # fraction of the closed-open range around the half-way level
@@ -147,6 +150,20 @@ def _curvature_peaks(
     return _suppress(np.asarray(peaks, dtype=int), kappa, min_gap)
 
 
+def _running_peak(speed: np.ndarray, rate: float) -> np.ndarray:
+    """(N,) the robust peak speed (`PEAK_PERCENTILE`) of the samples up to each one, at least
+    the first `PEAK_WARMUP_S`, re-read every `PEAK_STEP_S`: a prefix of a demonstration is cut
+    the same whatever follows it (two demonstrations that start alike are cut alike there,
+    and so are read as the same primitives), as an on-line segmentation must."""
+    n = len(speed)
+    warm = min(n, max(2, int(round(PEAK_WARMUP_S * rate))))
+    step = max(1, int(round(PEAK_STEP_S * rate)))
+    out = np.empty(n)
+    for i in range(0, n, step):
+        out[i : i + step] = np.percentile(speed[: max(warm, i + 1)], PEAK_PERCENTILE)
+    return out
+
+
 def _suppress(idx: np.ndarray, strength: np.ndarray, min_gap: int) -> np.ndarray:
     """Keep the strongest of indices closer than `min_gap` (greedy non-maximum suppression)."""
     kept: list[int] = []
@@ -205,11 +222,12 @@ def detect_boundaries(
         smoothed.append(pos)
         speeds.append(np.linalg.norm(np.gradient(pos, tt, axis=0), axis=1))
     speed = np.max(speeds, axis=0)  # a demonstration moves while any arm moves
-    threshold = still_fraction * float(np.percentile(speed, PEAK_PERCENTILE))
+    threshold_at = still_fraction * _running_peak(speed, rate)
+    threshold = float(threshold_at[-1])
     # The zero-phase filter rings for about half a period of its cut-off at each end of the
     # record: there the state is the one just inside.
     edge = min(n // 4, int(round(0.5 * rate / cutoff)))
-    still = _inside_state_at_ends(speed <= threshold, edge)
+    still = _inside_state_at_ends(speed <= threshold_at, edge)
     min_dwell = max(1, int(round(min_dwell_s * rate)))
     merged: list[list[int]] = []
     for s, e in _runs(still):

@@ -51,6 +51,35 @@ def test_planted_pauses_found_within_150_ms_and_none_inside_a_move():
     )  # nothing inside the 1.5 s move or the rests
 
 
+def test_a_prefix_is_cut_the_same_whatever_follows_it():
+    """Two demonstrations alike for 6 s, one then making a move ten times faster: the still
+    speed comes from the demonstration so far, so the first 6 s are cut alike (a threshold from
+    the whole recording made the slow moves of the second one still: two recordings that start
+    alike were read as different primitives there)."""
+    slow = [
+        (0.5, np.zeros(3)),
+        (1.5, np.array([0.02, 0.0, 0.0])),
+        (0.3, np.zeros(3)),
+        (1.5, np.array([0.0, 0.02, 0.0])),
+        (0.3, np.zeros(3)),
+        (1.5, np.array([-0.02, 0.0, 0.0])),
+        (0.4, np.zeros(3)),
+    ]
+    t_a, pos_a = _smoothstep_path(
+        [*slow, (0.5, np.array([0.0, 0.0, 0.02]))], np.random.default_rng(6)
+    )
+    t_b, pos_b = _smoothstep_path(
+        [*slow, (0.5, np.array([0.0, 0.0, 0.4]))], np.random.default_rng(6)
+    )
+    cut_a = detect_boundaries(t_a, [pos_a]).boundaries
+    cut_b = detect_boundaries(t_b, [pos_b]).boundaries
+    prefix = 5.5  # s: the low-pass filter's reach before the moves part at 6.0 s stays clear
+    truth = np.cumsum([d for d, _ in slow])[:-1]
+    np.testing.assert_allclose(cut_a[cut_a < prefix], cut_b[cut_b < prefix], atol=1e-9)
+    truth = truth[truth < prefix]
+    assert score_boundaries(cut_b[cut_b < prefix], truth).true_positives == len(truth)
+
+
 def test_gripper_opening_is_a_boundary_and_closing_hold_ends_between_settle_and_restart():
     rng = np.random.default_rng(4)
     plan = [(1.0, np.array([0.03, 0.0, 0.0])), (1.0, np.zeros(3)), (1.0, np.array([0, 0, 0.02]))]
