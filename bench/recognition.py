@@ -74,21 +74,21 @@ DIVERGE_ANGLE_DEG = 5.0  # deg, tip rotation from the twin that counts as diverg
 DIFFER_POS_M, DIFFER_ANGLE_DEG = 1e-9, 1e-6
 
 
-def measured_divergence(
-    path: Path, pos_m: float = DIVERGE_POS_M, angle_deg: float = DIVERGE_ANGLE_DEG
-) -> float | None:
-    """First time (s) a knot1 (knot2) recording's tips are more than `pos_m` m or `angle_deg`
-    degrees from those of the knot2 (knot1) recording of the same seed beside it (module
-    docstring); None without that twin or if they never part."""
+def twin_parting(path: Path) -> tuple[float | None, float | None]:
+    """(first time (s) a knot1 (knot2) recording's tips differ at all from those of the knot2
+    (knot1) recording of the same seed beside it, first time they are more than
+    `DIVERGE_POS_M` m or `DIVERGE_ANGLE_DEG` degrees apart) (module docstring); None without
+    that twin or where they never part. Both recordings are read once."""
     task, rest = path.name.split("_seed", 1)
     other = {"knot1": "knot2", "knot2": "knot1"}.get(task)
     twin = path.with_name(f"{other}_seed{rest}")
     if other is None or not twin.exists():
-        return None
+        return None, None
     a, b = load_recording(path).samples, load_recording(twin).samples
     if a is None or b is None:
-        return None
+        return None, None
     n = min(len(a.t), len(b.t))
+    differ = np.zeros(n, dtype=bool)
     apart = np.zeros(n, dtype=bool)
     for arm in ("left", "right"):
         dp = np.linalg.norm(
@@ -101,9 +101,11 @@ def measured_divergence(
                 np.asarray(b.field(f"{arm}/tip_quat"))[:n],
             )
         )
-        apart |= (dp > pos_m) | (angle > angle_deg)
-    hit = np.flatnonzero(apart)
-    return float(np.asarray(a.t)[hit[0]]) if len(hit) else None
+        differ |= (dp > DIFFER_POS_M) | (angle > DIFFER_ANGLE_DEG)
+        apart |= (dp > DIVERGE_POS_M) | (angle > DIVERGE_ANGLE_DEG)
+    t = np.asarray(a.t)
+    first = [float(t[hit[0]]) if len(hit) else None for hit in map(np.flatnonzero, (differ, apart))]
+    return first[0], first[1]
 
 
 def reference_segments(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, str]]:
@@ -213,7 +215,7 @@ def evaluate(
     }
     wind = next((ph for ph in labels["phases"] if ph["name"] == "wind"), None)
     if labels["skill"] in ("knot1", "knot2") and wind is not None:
-        div = measured_divergence(path)
+        first_difference, div = twin_parting(path)
         div_kind = "measured"
         if div is None:
             div = wind["end_s"] if labels["skill"] == "knot1" else wind["start_s"] + knot1_wind
@@ -224,7 +226,7 @@ def evaluate(
         out.update(
             divergence_s=div,
             divergence_kind=div_kind,
-            first_difference_s=measured_divergence(path, DIFFER_POS_M, DIFFER_ANGLE_DEG),
+            first_difference_s=first_difference,
             wind_start_s=wind["start_s"],
             first_sure_s=float(r.t[sure[0]]) if len(sure) else None,
             lag_s=None

@@ -61,7 +61,8 @@ class Segmentation:
         kinds: the cue that placed each boundary ("stop", "restart", "grip_open", "grip_closed",
             "handoff").
         dwells: (D, 2) start and end times of the dwells, s.
-        speed_threshold: the still speed, m/s.
+        speed_threshold: the still speed at the end of the demonstration (it is read from the
+            demonstration so far), m/s.
         cues: every cue's event times, s, including those not used as boundaries.
     """
 

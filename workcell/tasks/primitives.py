@@ -238,6 +238,14 @@ def wind(
             pos = np.array([cx + radius * np.cos(phi), cy + radius * np.sin(phi), h])
             return pos, az0 + np.pi + lead + kappa * (phi - az0)
 
+        def steer(phi: float, h: float) -> None:
+            pos, yaw = pose(phi, h)
+            ctx.targets[winder].position = pos
+            ctx.targets[winder].rotation = jaws_down(yaw - offset)
+
+        def wound() -> float:
+            return abs(jaw_winding(ctx.workcell, other, ctx.layout))
+
         pos, yaw = pose(az0, height + 0.004)
         offset = 2 * np.pi * round((yaw - grasp_yaw) / (2 * np.pi))
         yield from turn_down(ctx, winder, pos, (grasp_yaw, yaw - offset), 0.8)
@@ -245,29 +253,25 @@ def wind(
         peak = 0.0
         for k in range(n):
             s = (k + 1) / n
-            pos, yaw = pose(az0 + sweep * s, height + 0.004 * (1 - min(1.0, 8 * s)))
-            ctx.targets[winder].position = pos
-            ctx.targets[winder].rotation = jaws_down(yaw - offset)
+            steer(az0 + sweep * s, height + 0.004 * (1 - min(1.0, 8 * s)))
             if k % 10 == 0:
-                peak = max(peak, abs(jaw_winding(ctx.workcell, other, ctx.layout)))
+                peak = max(peak, wound())
             yield
         enough = WIND_ENOUGH_ONE_THROW if one_throw else 0.0
         extra = 0  # ticks circled on: an operator watching goes round until it is wound enough
         while peak < enough and extra < WIND_MORE * ctx.duration(period) * 1000:
             extra += 1
-            pos, yaw = pose(az0 + sweep * (1 + extra / n), height)
-            ctx.targets[winder].position = pos
-            ctx.targets[winder].rotation = jaws_down(yaw - offset)
+            steer(az0 + sweep * (1 + extra / n), height)
             if extra % 10 == 0:
-                peak = max(peak, abs(jaw_winding(ctx.workcell, other, ctx.layout)))
+                peak = max(peak, wound())
             yield
         ctx.notes["winding_more_turns"] = extra / (ctx.duration(period) * 1000)
         ctx.wait()  # the circle is done: watch the winding settle (not part of the motion)
         for k in range(round(0.3 / 0.001)):
             if k % 10 == 0:
-                peak = max(peak, abs(jaw_winding(ctx.workcell, other, ctx.layout)))
+                peak = max(peak, wound())
             yield
         ctx.notes["winding_turns"] = peak
-        ctx.notes["winding_turns_end"] = abs(jaw_winding(ctx.workcell, other, ctx.layout))
+        ctx.notes["winding_turns_end"] = wound()
 
     return phase
