@@ -4,7 +4,8 @@ Cues, each found with a threshold taken from the demonstration itself:
 
 - dwell: every arm still (low-passed tip speed below `STILL_FRACTION` of the robust peak speed
   of the demonstration so far, `_running_peak`) for at least `MIN_DWELL_S`; its edges are the
-  stop and the restart;
+  stop and the restart. Two dwells are one when what moves between them is a jolt (shorter
+  than `MERGE_GAP_S`) or a correction (no arm travels `MIN_MOVE_M`);
 - gripper: the jaw opening crossing half-way between its robust closed and open levels, with
   hysteresis; a closing ends a primitive when the jaws have closed, an opening starts one;
 - force: the force magnitude crossing median + `MAD_K` x MAD (onset) and back (release);
@@ -45,6 +46,9 @@ GRIP_SETTLED = 1e-4  # of the closed-open range per sample: the ramp has stopped
 MERGE_GAP_S = (
     0.15  # s, a movement this short between two dwells is a jolt (contact), not a primitive
 )
+MIN_MOVE_M = 0.005  # m, a movement between two dwells shorter than this (every arm's path) is a
+# correction inside a primitive (an aim, a servo step, a nudge), not a primitive: about the
+# length of the instrument's jaws
 MAD_K = 5.0  # robust threshold median + k * MAD for the force and curvature cues
 MAD_TO_SIGMA = 1.4826  # MAD of a normal distribution times this is its standard deviation
 
@@ -184,6 +188,7 @@ def detect_boundaries(
     still_fraction: float = STILL_FRACTION,
     min_dwell_s: float = MIN_DWELL_S,
     min_primitive_s: float = MIN_PRIMITIVE_S,
+    min_move_m: float = MIN_MOVE_M,
     handoffs: bool = False,
 ) -> Segmentation:
     """Primitive boundaries of a demonstration by one or more arms.
@@ -197,6 +202,8 @@ def detect_boundaries(
         still_fraction: still speed as a fraction of the robust peak speed.
         min_dwell_s: shortest dwell that separates primitives, s.
         min_primitive_s: boundaries closer than this are merged, s.
+        min_move_m: a movement between two dwells along which no arm's (low-passed) tip travels
+            this far is a correction: the dwells either side are one, m (0 keeps every one).
         handoffs: also cut where one arm stops or starts while another keeps moving (off by
             default: on the step-labelled knot demos it lowered F1 from 0.58 to 0.53, the
             servo loops hand over between the arms inside one primitive).
@@ -230,9 +237,16 @@ def detect_boundaries(
     edge = min(n // 4, int(round(0.5 * rate / cutoff)))
     still = _inside_state_at_ends(speed <= threshold_at, edge)
     min_dwell = max(1, int(round(min_dwell_s * rate)))
+    # path length travelled by each arm up to each sample, m
+    travelled = np.stack(
+        [np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))] for p in smoothed]
+    )
     merged: list[list[int]] = []
     for s, e in _runs(still):
-        if merged and s - merged[-1][1] < MERGE_GAP_S * rate:
+        if merged and (
+            s - merged[-1][1] < MERGE_GAP_S * rate
+            or float(np.max(travelled[:, s] - travelled[:, merged[-1][1]])) < min_move_m
+        ):
             merged[-1][1] = int(e)
         else:
             merged.append([int(s), int(e)])

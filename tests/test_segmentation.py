@@ -80,6 +80,37 @@ def test_a_prefix_is_cut_the_same_whatever_follows_it():
     assert score_boundaries(cut_b[cut_b < prefix], truth).true_positives == len(truth)
 
 
+def test_a_correction_between_two_stops_is_no_primitive_but_a_short_move_is():
+    """Between two moves of 4 cm, a 3 mm nudge (an aim, a servo step) with a stop either side is
+    part of the stop (the two dwells are one); an 8 mm move in its place is a primitive."""
+    rest = (0.4, np.zeros(3))
+
+    def plan(middle: np.ndarray) -> list[tuple[float, np.ndarray]]:
+        return [
+            rest,
+            (1.0, np.array([0.04, 0.0, 0.0])),
+            rest,
+            (0.5, middle),
+            rest,
+            (1.0, np.array([0.0, 0.04, 0.0])),
+            rest,
+        ]
+
+    nudge = np.array([0.0, 0.0, 0.003])
+    t, pos = _smoothstep_path(plan(nudge), np.random.default_rng(8))
+    ends = np.cumsum([d for d, _ in plan(nudge)])[:-1]
+    seg = detect_boundaries(t, [pos])
+    truth = np.delete(ends, [2, 3])  # the nudge's start and end
+    assert score_boundaries(seg.boundaries, truth).true_positives == len(truth), seg.boundaries
+    assert len(seg.boundaries) == len(truth), seg.boundaries
+    kept = detect_boundaries(t, [pos], min_move_m=0.0).boundaries
+    assert score_boundaries(kept, ends).true_positives == len(ends), kept
+
+    t, pos = _smoothstep_path(plan(np.array([0.0, 0.0, 0.008])), np.random.default_rng(8))
+    moved = detect_boundaries(t, [pos]).boundaries
+    assert score_boundaries(moved, ends).true_positives == len(ends), moved
+
+
 def test_gripper_opening_is_a_boundary_and_closing_hold_ends_between_settle_and_restart():
     rng = np.random.default_rng(4)
     plan = [(1.0, np.array([0.03, 0.0, 0.0])), (1.0, np.zeros(3)), (1.0, np.array([0, 0, 0.02]))]
