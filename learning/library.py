@@ -36,6 +36,8 @@ MIN_SEGMENT_S = 0.15  # s, shorter segments are boundary jitter
 UNKNOWN_COST = 2.0  # per second of a run that matches no primitive (a match costs d / tau <= 1)
 MERGE_COST = 1e-3  # per joined piece: with nothing known, the boundaries' own pieces win
 GRIP_INSET_S = 0.1  # s inside a segment's ends where its gripper states are read
+LOADED_FORCE_N = 0.5  # N, median tip force from which a hold is loaded (a pull or a press held
+# still: tightening, a fork pressed on the other jaws); below it contact noise
 
 
 @dataclass(frozen=True)
@@ -156,7 +158,8 @@ class Library:
             grip_state(t, pieces.closed, i0, i1),
             source=(pieces.demo, pieces.name, float(t[i0]), float(t[i1])),
             vertical=self.config.vertical,
-            still=is_still(arm, i0, i1),
+            still=(still := is_still(arm, i0, i1)),
+            loaded=still and is_loaded(arm, i0, i1),
         )
 
     def segments(self, demo: Demonstration) -> list[Segment]:
@@ -357,6 +360,8 @@ class Library:
         changes = []
         for pid in sorted(self.primitives):
             p = self.primitives[pid]
+            if p.instances[0].still:
+                continue  # a hold is known by its gripper states and load: never unreliable
             if p.value < self.config.prune_value and p.updates >= self.config.min_updates:
                 del self.primitives[pid]
                 changes.append(
@@ -431,14 +436,22 @@ def is_still(arm: ArmTrack, i0: int, i1: int) -> bool:
     return bool(geodesic_angles(q, np.broadcast_to(q[0], q.shape)).max() < MAX_HOLD_TURN_RAD)
 
 
+def is_loaded(arm: ArmTrack, i0: int, i1: int) -> bool:
+    """Samples i0..i1 of an arm push or pull: their median tip force is at least
+    `LOADED_FORCE_N` (a hold under load is another primitive than a slack one)."""
+    f = np.asarray(arm.force, dtype=np.float64)[i0 : i1 + 1]
+    return bool(np.median(np.linalg.norm(f, axis=1)) >= LOADED_FORCE_N)
+
+
 def hold_state(
     t: npt.ArrayLike, arm: ArmTrack, closed: np.ndarray, i0: int, i1: int
-) -> tuple[bool, bool] | None:
-    """The gripper states (closed at start, at end) of samples i0..i1 if they are a hold
-    (`is_still`), else None: what a hold primitive is matched by."""
+) -> tuple[bool, bool, bool] | None:
+    """The gripper states (closed at start, at end) and the load (`is_loaded`) of samples
+    i0..i1 if they are a hold (`is_still`), else None: what a hold primitive is matched by."""
     if i1 <= i0 or not is_still(arm, i0, i1):
         return None
-    return grip_state(np.asarray(t, dtype=np.float64), closed, i0, i1)
+    grip = grip_state(np.asarray(t, dtype=np.float64), closed, i0, i1)
+    return (*grip, is_loaded(arm, i0, i1))
 
 
 def grip_state(t: np.ndarray, closed: np.ndarray, i0: int, i1: int) -> tuple[bool, bool]:

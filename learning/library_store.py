@@ -2,7 +2,8 @@
 
 Format (`FORMAT`, `VERSION`; docs/learning-library.md): {"format", "version", "next_id",
 "config", "demos", "log", "primitives": [{"id", "value", "updates", "instances": [{"pos",
-"ori", "force" (M x 3 lists), "duration_s", "grip", "source", "skill"}], "legendre", "ranges"}]}.
+"ori", "force" (M x 3 lists), "duration_s", "grip", "source", "vertical", "still", "loaded",
+"skill"}], "legendre", "ranges"}]}.
 "legendre" and "ranges" are derived, written for readers of the file and ignored when loading.
 
 Writes go to a temporary file in the same directory, are flushed to disk and renamed over the
@@ -30,7 +31,8 @@ from learning.library import Change, Library, LibraryConfig
 from learning.primitives import Primitive, Segment
 
 FORMAT = "skill-workcell-primitive-library"
-VERSION = 2  # 2: segments carry "vertical" and "still"; config "vertical" and "holds"
+VERSION = 3  # 2: segments carry "vertical" and "still"; config "vertical" and "holds";
+# 3: segments carry "loaded" (older files: every hold slack)
 
 T = TypeVar("T")
 
@@ -49,6 +51,7 @@ def _segment_json(s: Segment, skill: str) -> dict[str, Any]:
         "source": list(s.source),
         "vertical": s.vertical,
         "still": s.still,
+        "loaded": s.loaded,
         "skill": skill,
     }
 
@@ -110,6 +113,7 @@ def from_json(obj: Any, origin: str = "library") -> Library:
                     ),
                     vertical=bool(s.get("vertical", False)),
                     still=bool(s.get("still", False)),
+                    loaded=bool(s.get("loaded", False)),
                 )
                 for s in p["instances"]
             ]

@@ -71,7 +71,9 @@ class Segment:
         grip: (closed at start, closed at end).
         source: where it came from: demo name, arm, start and end time (s).
         vertical: the canonical frame keeps the world z axis (rotations about z only).
-        still: a hold (the arm does not move); compared by gripper state alone.
+        still: a hold (the arm does not move); compared by gripper state and load alone.
+        loaded: a hold under load (the arm holds still while pulling or pressing,
+            `learning.library.is_loaded`); False for motions.
     """
 
     pos: np.ndarray
@@ -82,6 +84,7 @@ class Segment:
     source: tuple[str, str, float, float] = ("", "", 0.0, 0.0)
     vertical: bool = False
     still: bool = False
+    loaded: bool = False
 
     @functools.cached_property
     def quats(self) -> np.ndarray:
@@ -159,6 +162,7 @@ def describe_segment(
     samples: int = CURVE_SAMPLES,
     vertical: bool = False,
     still: bool = False,
+    loaded: bool = False,
 ) -> Segment:
     """Describe one segment.
 
@@ -171,7 +175,8 @@ def describe_segment(
         source: (demo name, arm, t0, t1) kept for the log.
         samples: points of normalized time.
         vertical: keep the world z axis in the canonical frame.
-        still: the arm holds still (matched by gripper state alone).
+        still: the arm holds still (matched by gripper state and load alone).
+        loaded: the hold is under load (see `Segment.loaded`).
 
     Raises:
         PrimitiveError: fewer than 4 samples, zero duration or mismatched shapes.
@@ -197,6 +202,7 @@ def describe_segment(
         source=source,
         vertical=vertical,
         still=still,
+        loaded=still and loaded,
     )
 
 
@@ -249,7 +255,8 @@ def curve_distance(a: Segment, b: Segment) -> float:
     + `FORCE_WEIGHT` x force RMSD / (RMS force of b + `FORCE_FLOOR_N`) + `DURATION_WEIGHT` x
     |log duration ratio|; infinite when
     the gripper states differ or the durations differ by more than `MAX_DURATION_RATIO`. Two
-    holds (`still`) with the same gripper states are 0 apart, a hold and a motion infinitely.
+    holds (`still`) with the same gripper states and load (`loaded`) are 0 apart, a slack and a
+    loaded hold, or a hold and a motion, infinitely.
 
     Raises:
         PrimitiveError: one segment keeps the vertical and the other does not.
@@ -259,7 +266,7 @@ def curve_distance(a: Segment, b: Segment) -> float:
     if a.grip != b.grip or a.still != b.still:
         return float("inf")
     if a.still:
-        return 0.0
+        return 0.0 if a.loaded == b.loaded else float("inf")
     ratio = abs(np.log(a.duration_s / b.duration_s))
     if ratio > np.log(MAX_DURATION_RATIO):
         return float("inf")
@@ -327,6 +334,7 @@ class Primitive:
             grip=self.grip,
             vertical=inst[0].vertical,
             still=inst[0].still,
+            loaded=inst[0].loaded,
         )
 
     def legendre(self) -> dict[str, np.ndarray]:

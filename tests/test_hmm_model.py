@@ -73,9 +73,12 @@ def test_learned_demonstrations_are_recognized_as_their_skill(learned):
 def test_decoded_holds_are_the_library_holds_of_their_gripper_states(learned):
     lib, model, _ = learned
     holds = {
-        f"p{p.id}": p.instances[0].grip for p in lib.primitives.values() if p.instances[0].still
+        f"p{p.id}": (*p.instances[0].grip, p.instances[0].loaded)
+        for p in lib.primitives.values()
+        if p.instances[0].still
     }
     assert model.holds == holds and len(set(holds.values())) >= 2
+    assert any(loaded for *_, loaded in holds.values())  # the samples hold still under load
     demo = demonstration(SAMPLES / "handover_back_seed0001.mcap")
     spans = recognize(model, demo).primitives
     t = np.asarray(demo.t)

@@ -128,6 +128,20 @@ def test_unrelated_segment_becomes_a_new_primitive() -> None:
     assert len(motions(lib)) == 3
 
 
+def test_a_hold_is_never_pruned() -> None:
+    """A hold is known by its gripper states and load: a low value does not remove it (a rare
+    hold, pruned, would leave the stretches that show it unknown)."""
+    lib = Library()
+    lib.learn(synthetic_demo("d0", "reach", ["arc", "zigzag"], seed=0))
+    holds = [p for p in lib.primitives.values() if p.instances[0].still]
+    assert holds
+    for p in lib.primitives.values():
+        p.value, p.updates = -1.0, 10  # far below the prune level, even after one update
+    changes = lib.learn(synthetic_demo("d1", "reach", ["arc"], seed=1))
+    pruned = {pid for c in changes if c.kind == "prune" for pid in c.primitives}
+    assert pruned and all(p.id in lib.primitives and p.id not in pruned for p in holds)
+
+
 def test_unused_primitive_is_pruned_by_value() -> None:
     lib = Library()
     lib.learn(synthetic_demo("d0", "reach", ["arc", "zigzag"], seed=0))
@@ -232,7 +246,23 @@ def test_a_hold_neither_moves_nor_turns_the_tool() -> None:
     assert hold_state(t, ArmTrack(pos, turning(0.0), force, grip), np.ones(n, bool), 0, n - 1) == (
         True,
         True,
+        False,
     )
+    # held still while pulling at 1.5 N (tightening): a loaded hold, another primitive
+    pulling = np.tile([1.5, 0.0, 0.0], (n, 1)) + 0.05 * rng.standard_normal((n, 3))
+    assert hold_state(
+        t, ArmTrack(pos, turning(0.0), pulling, grip), np.ones(n, bool), 0, n - 1
+    ) == (
+        True,
+        True,
+        True,
+    )
+    slack, loaded = (
+        describe_segment(t, pos, turning(0.0), f, (True, True), still=True, loaded=ld)
+        for f, ld in ((force, False), (pulling, True))
+    )
+    assert curve_distance(slack, slack) == 0.0 and curve_distance(loaded, loaded) == 0.0
+    assert curve_distance(slack, loaded) == np.inf
     assert (
         hold_state(t, ArmTrack(pos, turning(45.0), force, grip), np.ones(n, bool), 0, n - 1) is None
     )

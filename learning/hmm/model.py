@@ -97,7 +97,7 @@ class HierarchicalModel:
     fitted_on: dict[str, tuple[tuple[str, str, float, float], ...]] = field(default_factory=dict)
     sequences: dict[str, dict[str, list[Run]]] = field(default_factory=dict)
     log: list[ModelChange] = field(default_factory=list)
-    holds: dict[str, tuple[bool, bool]] = field(default_factory=dict)
+    holds: dict[str, tuple[bool, bool, bool]] = field(default_factory=dict)
     _cache: dict[str, object] = field(default_factory=dict, repr=False)
 
     @property
@@ -125,7 +125,7 @@ class HierarchicalModel:
         self._fit_rest()
         changes += self._count_words(library, demo.name)
         self.holds = {
-            symbol(p.id): p.instances[0].grip
+            symbol(p.id): (*p.instances[0].grip, p.instances[0].loaded)
             for p in library.primitives.values()
             if p.instances and p.instances[0].still and symbol(p.id) in self.characters
         }
@@ -245,8 +245,8 @@ class HierarchicalModel:
         self._cache.clear()
         return kinds
 
-    def hold_symbols(self) -> dict[tuple[bool, bool], str]:
-        """Gripper states (closed at start, at end) -> the hold primitive for them: of the
+    def hold_symbols(self) -> dict[tuple[bool, bool, bool], str]:
+        """Gripper states (closed at start, at end) and load -> the hold primitive for them: of the
         holds with these states, the one with most runs in the kept demonstrations."""
         used = {s: 0 for s in self.holds}
         for runs in self.sequences.values():
@@ -254,7 +254,7 @@ class HierarchicalModel:
                 for r in rs:
                     if r.symbol in used:
                         used[r.symbol] += 1
-        out: dict[tuple[bool, bool], str] = {}
+        out: dict[tuple[bool, bool, bool], str] = {}
         for s in sorted(self.holds, key=lambda s: (-used[s], s)):
             out.setdefault(self.holds[s], s)
         return out

@@ -3,8 +3,9 @@
 One numpy `.npz` archive: the array "meta" holds a JSON object {"format", "version", "demos":
 [{"name", "skill", "arms", "segments"}], "characters": [{"name", "exit_prob", "bic", "n_obs",
 "fitted_on"}], "rest": {...} or null, "sequences": {demo: {arm: [[symbol, start, end]]}},
-"log": [{"kind", "subject", "demo", "reason"}], "holds": {symbol: [closed_start, closed_end]}
-(absent in older files: no hold rule)}; the arrays are the observations of every
+"log": [{"kind", "subject", "demo", "reason"}], "holds": {symbol: [closed_start, closed_end,
+loaded]} (absent in older files: no hold rule; without "loaded": slack)}; the arrays are the
+observations of every
 demonstration ("obs{i}_{arm}_t", "obs{i}_{arm}_x") and the parameters of every character
 ("char{j}_startprob", "_transmat", "_means", "_variances"; "rest_*" for the rest model). Word
 models and the dictionary are recounted from "sequences" on loading, so nothing is lost and
@@ -155,7 +156,10 @@ def load(path: str | os.PathLike[str]) -> HierarchicalModel:
             for d, runs in meta["sequences"].items()
         }
         m.log = [ModelChange(**c) for c in meta["log"]]
-        m.holds = {str(s): (bool(a), bool(b)) for s, (a, b) in meta.get("holds", {}).items()}
+        m.holds = {  # older files name no load: slack
+            str(s): (bool(g[0]), bool(g[1]), bool(g[2]) if len(g) > 2 else False)
+            for s, g in meta.get("holds", {}).items()
+        }
     except (KeyError, TypeError, ValueError) as exc:
         raise ModelFormatError(f"{p}: damaged model ({exc!r})") from exc
     m.rebuild_words()
