@@ -20,7 +20,10 @@ them, else its phases (`workcell.demo.scripted_primitives`); "phase" below means
 - coverage: fraction of the demo's duration (first to last sample, pauses included) where every
   arm's segment is a known primitive (a motion matched, or a hold: an arm holding still, known
   by its gripper state); beside it the known fraction of the time some arm moves ("of
-  moving"). Phases are matched by motions only, never by holds.
+  moving"). Phases are matched by motions and by loaded holds (an arm holding still while it
+  pulls or presses, `Segment.loaded`: the only learned primitive that says "pulling here"),
+  never by slack holds, which any still stretch of the same jaws matches; beside it the figure
+  by motions alone ("by motions").
 
 The issue's bars (10 training demos per task): every phase matched, ARI >= 0.7, coverage >= 0.9.
 Defaults are a quick run (`--train 4 --test 1`); knot demos take about 30 s of wall time each
@@ -65,14 +68,14 @@ def adjusted_rand_index(a: np.ndarray, b: np.ndarray) -> float:
     return 1.0 if top == expected else (index - expected) / (top - expected)
 
 
-def decompose(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, int, bool]]:
-    """(arm, t0 s, t1 s, primitive id or -1, hold) per run of `Library.decompose` (what
-    `Library.learn` would do, nothing added)."""
+def decompose(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, int, bool, bool]]:
+    """(arm, t0 s, t1 s, primitive id or -1, hold, loaded hold) per run of `Library.decompose`
+    (what `Library.learn` would do, nothing added)."""
     out = []
     for run in lib.decompose(demo):
         seg = run.segment
         pid = run.primitive if run.primitive is not None else -1
-        out.append((seg.source[1], seg.source[2], seg.source[3], pid, seg.still))
+        out.append((seg.source[1], seg.source[2], seg.source[3], pid, seg.still, seg.loaded))
     return out
 
 
@@ -97,17 +100,23 @@ def evaluate(lib: Library, path: Path) -> dict[str, Any]:
     t = np.asarray(demo.t)
     segs = decompose(lib, demo)
     by_pid: dict[int, list[tuple[float, float]]] = defaultdict(list)
-    for _, a, b, pid, hold in segs:
-        if pid > 0 and not hold:  # a phase is matched by a motion, not by holding still
+    loaded_pids = set()
+    for _, a, b, pid, hold, loaded in segs:
+        if pid > 0 and (not hold or loaded):  # a motion or a pull held, not a slack hold
             by_pid[pid].append((a, b))
-    matched_phases = []
+            if hold:
+                loaded_pids.add(pid)
+    matched_phases, by_motions = [], []
     for ph in phases:
         s0, s1 = ph["start_s"], ph["end_s"]
-        best = max((union_length(clip(v, s0, s1)) for v in by_pid.values()), default=0.0)
+        overlap = {pid: union_length(clip(v, s0, s1)) for pid, v in by_pid.items()}
+        best = max(overlap.values(), default=0.0)
+        best_motion = max((o for pid, o in overlap.items() if pid not in loaded_pids), default=0.0)
         matched_phases.append((ph["name"], best > MAJORITY * (s1 - s0)))
+        by_motions.append(best_motion > MAJORITY * (s1 - s0))
     arms = list(demo.arms)
     learned = np.zeros((t.size, len(arms)), dtype=int)
-    for arm, a, b, pid, _ in segs:
+    for arm, a, b, pid, *_ in segs:
         learned[(t >= a) & (t <= b), arms.index(arm)] = pid
     scripted = np.full(t.size, PAUSE_ID)
     for k, ph in enumerate(phases):
@@ -117,22 +126,23 @@ def evaluate(lib: Library, path: Path) -> dict[str, Any]:
     covered = np.ones(t.size, dtype=bool)  # every arm's segment there is a known primitive
     for arm in arms:
         mask = np.zeros(t.size, dtype=bool)
-        for arm_, a, b, pid, _ in segs:
+        for arm_, a, b, pid, *_ in segs:
             if arm_ == arm and pid > 0:
                 mask |= (t >= a) & (t <= b)
         covered &= mask
     known = float(np.count_nonzero(covered)) / max(t.size - 1, 1) * duration
-    motions = [(a, b) for _, a, b, _, hold in segs if not hold]
+    motions = [(a, b) for _, a, b, _, hold, _ in segs if not hold]
     moving = union_length(motions)
-    known_moving = union_length([(a, b) for _, a, b, pid, hold in segs if pid > 0 and not hold])
+    known_moving = union_length([(a, b) for _, a, b, pid, hold, _ in segs if pid > 0 and not hold])
     return {
         "phases": matched_phases,
+        "phases_by_motions": by_motions,
         "ari": adjusted_rand_index(learned, scripted),
         "ari_baseline": adjusted_rand_index(baseline, scripted),
         "coverage": known / duration,
         "coverage_of_segmented": known_moving / moving if moving > 0 else 0.0,
         "segments": len(segs),
-        "known_segments": sum(pid > 0 for *_, pid, _ in segs),
+        "known_segments": sum(pid > 0 for _, _, _, pid, *_ in segs),
     }
 
 
@@ -185,14 +195,16 @@ def main() -> None:
         every += rows
         summary = _summary(rows)
         print(
-            f"task {task:14s} phases matched {summary['phase_matched_fraction']:.3f}  "
+            f"task {task:14s} phases matched {summary['phase_matched_fraction']:.3f} "
+            f"({summary['phase_matched_by_motions_fraction']:.3f} by motions)  "
             f"ARI {summary['ari_mean']:.3f} (baseline {summary['ari_baseline_mean']:.3f})  "
             f"coverage {summary['coverage_mean']:.3f}"
         )
         figures.update({f"{task}_{k}": v for k, v in summary.items()})
     overall = _summary(every)
     print(
-        f"overall             phases matched {overall['phase_matched_fraction']:.3f}  "
+        f"overall             phases matched {overall['phase_matched_fraction']:.3f} "
+        f"({overall['phase_matched_by_motions_fraction']:.3f} by motions)  "
         f"ARI {overall['ari_mean']:.3f} (baseline {overall['ari_baseline_mean']:.3f})  "
         f"coverage {overall['coverage_mean']:.3f} "
         f"({overall['coverage_of_segmented_mean']:.3f} of moving)"
@@ -206,6 +218,9 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, float]:
     flags = [ok for r in rows for _, ok in r["phases"]]
     return {
         "phase_matched_fraction": round(float(np.mean(flags)), 3),
+        "phase_matched_by_motions_fraction": round(
+            float(np.mean([ok for r in rows for ok in r["phases_by_motions"]])), 3
+        ),
         "ari_mean": round(float(np.mean([r["ari"] for r in rows])), 3),
         "ari_baseline_mean": round(float(np.mean([r["ari_baseline"] for r in rows])), 3),
         "coverage_mean": round(float(np.mean([r["coverage"] for r in rows])), 3),
