@@ -388,6 +388,7 @@ class Library:
                     "value": p.value,
                     "updates": p.updates,
                     "grip": list(p.grip),
+                    "kind": _kind(p.instances[0]),
                     "threshold": p.threshold(self.prior_spread()),
                     "ranges": {k: list(v) for k, v in p.ranges().items()},
                 }
@@ -465,7 +466,9 @@ def grip_state(t: np.ndarray, closed: np.ndarray, i0: int, i1: int) -> tuple[boo
 
 
 def _kind(seg: Segment) -> str:
-    return "hold" if seg.still else "segment"
+    """What a segment is, for the log and the listing: "segment" (a motion), "hold" or
+    "loaded hold"."""
+    return ("loaded hold" if seg.loaded else "hold") if seg.still else "segment"
 
 
 def _without_short_pieces(cuts: np.ndarray, min_s: float) -> np.ndarray:

@@ -35,8 +35,11 @@ def test_learn_two_handovers_then_show(tmp_path: Path, capsys: pytest.CaptureFix
     assert shown["demos"] == [first.name, second.name]
     assert len(shown["primitives"]) == out["primitives"]
     assert all(set(p["skills"]) == {"handover"} for p in shown["primitives"])
+    kinds = {p["kind"] for p in shown["primitives"]}
+    assert {"segment", "hold"} <= kinds <= {"segment", "hold", "loaded hold"}
     assert main(["library", str(lib)]) == 0
-    assert "primitives from 2 demos" in capsys.readouterr().out
+    listing = capsys.readouterr().out
+    assert "primitives from 2 demos" in listing and " hold " in listing and " segment " in listing
 
 
 def test_learn_a_directory_prints_the_changes(

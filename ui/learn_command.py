@@ -11,7 +11,8 @@ library and the model (same file name) is skipped; one the library has but the m
 
 `library --json` prints the object of `Library.summary()`:
     {"demos": [name, ...], "primitives": [{"id", "instances", "skills": {skill: n}, "value",
-     "updates", "grip": [closed_start, closed_end], "threshold", "ranges": {param: [lo, hi]}}]}
+     "updates", "grip": [closed_start, closed_end], "kind": "segment" | "hold" | "loaded hold",
+     "threshold", "ranges": {param: [lo, hi]}}]}
 `learn --json` prints {"learned": [name, ...], "skipped": [name, ...], "changes": [{"kind",
 "primitives", "reason", "demo", "numbers"}, ...], "primitives": n, "model": {"changes": [{"kind",
 "subject", "demo", "reason"}, ...], "skills": [k, ...], "characters": n, "missing": [name, ...]}
@@ -217,7 +218,8 @@ def run_library(args: argparse.Namespace) -> int:
         dur = p["ranges"]["duration_s"]
         print(
             f"  #{p['id']:<4} {p['instances']:>3} instances  value {p['value']:.2f} "
-            f"({p['updates']} updates)  grip {grip}  duration {dur[0]:.2f}-{dur[1]:.2f} s  "
+            f"({p['updates']} updates)  {p['kind']:<11}  grip {grip}  "
+            f"duration {dur[0]:.2f}-{dur[1]:.2f} s  "
             f"threshold {p['threshold']:.3f}  [{skills}]"
         )
     return 0
