@@ -19,7 +19,7 @@ lets go of the tail, holds its open jaws level across the wound jaws just above 
 tail in the slot between its two jaws, and the wound arm backs out upward through that slot: the
 loops are stripped off the jaw ends onto the tail, which passes the slot untouched. The holder
 then takes the standing strand (stitch side) beside the knot and both pull apart at a held
-force and let go. Each phase names its motions (`ctx.step`: lay_tail, line_up, grasp,
+force and let go. Each phase names its motions (`ctx.step`: lay_tail, line_up, slacken, grasp,
 slide_in; let_go_tail, fork, strip, unfork, press_again, take_standing; lower, pull), the
 ground truth the segmentation and discovery benches score against. World frame, metres,
 seconds, newtons, radians.
@@ -56,6 +56,15 @@ TAIL_TURN = -np.pi / 2  # rad, the holder's turn laying the tail down (clockwise
 BEYOND_END = 0.0025  # m from the tail's end to the wound jaw axis before the tail goes in
 AIMS = 2  # times the wound arm lines up with the tail (the tail moves as it slides)
 SLIDE_IN = 0.0035  # m the holder draws the tail back after a missed grasp
+SLACK_FORCE = 1.1  # N on the holder's tip, at least, over the last SLACK_WINDOW of lining up:
+#   the thread from the loops to its grasp is taut, and the holder moves toward the wound jaws
+#   (SLACK_STEP at a time, SLACK_STEPS at most) before they open. Seeds that tie stay at 0.94 N
+#   or less (knot2 6, knot1 0), so they run as before; it moves on knot1 seeds 4, 6, 7, 12 and
+#   knot2 seed 13 (1.25 N), whose bead 76 still creeps out of the holder's jaws. knot1 seed 4
+#   ties since (docs/demonstrations.md)
+SLACK_WINDOW = 100  # ticks (1 ms each)
+SLACK_STEP = 0.001  # m
+SLACK_STEPS = 4
 TAIL_TRIES = 3  # grasps of the tail before giving up
 PUSH_STEPS = 3  # corrections of the tail's place between the open jaws
 TAIL_BEADS = 3  # beads at the end of the thread that give the tail's direction
@@ -190,9 +199,22 @@ def _tail_line(ctx: TaskContext) -> tuple[np.ndarray, np.ndarray]:
     return nodes[-1].copy(), d / np.linalg.norm(d)
 
 
+def _watching(
+    ctx: TaskContext, arm: str, motion: Iterator[None]
+) -> Generator[None, None, list[float]]:
+    """Play `motion`, returning (as a generator) `arm`'s tip force (N) at each of its ticks."""
+    forces: list[float] = []
+    for _ in motion:
+        yield
+        forces.append(float(np.linalg.norm(ctx.workcell.tip_force(arm))))
+    return forces
+
+
 def grasp_tail(holder: str, wound: str) -> Phase:
     """The holder lays the tail on the pad, the wound arm lines up beyond its end and opens, the
-    holder pushes the tail between the open jaw ends and the wound arm closes on it."""
+    holder pushes the tail between the open jaw ends and the wound arm closes on it. If the
+    thread from the loops to the holder's grasp is taut once lined up (SLACK_FORCE), the holder
+    first moves toward the wound jaws until it is not."""
 
     def phase(ctx: TaskContext) -> Iterator[None]:
         held = ctx.targets[holder]
@@ -208,7 +230,17 @@ def grasp_tail(holder: str, wound: str) -> Phase:
             goal = np.r_[(end + BEYOND_END * d)[:2], pressed_z]
             yaw = _yaw_of(ctx.targets[wound].rotation)
             turn = _free_turn(ctx, wound, goal, _half_turn(_heading(d) - yaw))
-            yield from turn_by(ctx, wound, goal, turn, 1.5 if k == 0 else 0.6)
+            motion = turn_by(ctx, wound, goal, turn, 1.5 if k == 0 else 0.6)
+            forces = yield from _watching(ctx, holder, motion)
+        for _ in range(SLACK_STEPS):
+            if min(forces[-SLACK_WINDOW:]) < SLACK_FORCE:
+                break
+            ctx.step("slacken")
+            toward = winding_axis(ctx.workcell, wound)[0] - held.position
+            toward[2] = 0.0
+            toward /= max(float(np.linalg.norm(toward)), 1e-9)
+            motion = move(ctx, holder, held.position + SLACK_STEP * toward, None, 0.3)
+            forces = yield from _watching(ctx, holder, motion)
         for _ in range(TAIL_TRIES):
             ctx.step("grasp")  # open, aim the tail between the jaws, close (as any grasp)
             yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={wound: False})
