@@ -151,31 +151,46 @@ def test_record_follows_a_mouse_drag_of_the_gizmo(app: Any, operator: tuple[Any,
     gizmo = app.gizmo("left")
     start = np.array(gizmo.position)
     axes = quat_to_mat(gizmo.wxyz)
-    origin = np.array(project(client, start))
-    ends = [np.array(project(client, start + 0.8 * 0.03 * axes[:, k])) for k in range(3)]
-    k = int(np.argmax([np.linalg.norm(e - origin) for e in ends]))  # the longest arrow on screen
-    grab = origin + 0.8 * (ends[k] - origin)
-    direction = (ends[k] - origin) / np.linalg.norm(ends[k] - origin)
     tip0 = app.loop.frame.arms["left"].tip_m.copy()
     record(page, app, "drag", "pytest")
     sim_wait(app, 0.2)
-    page.mouse.move(*grab)
-    time.sleep(0.2)
-    page.mouse.down()
-    for s in range(1, 13):
-        page.mouse.move(*(grab + direction * 6 * s))
-        time.sleep(0.03)
-    page.mouse.up()
-    moved = wait_for(
-        lambda: np.array(gizmo.position) if np.linalg.norm(gizmo.position - start) > 5e-3 else None,
-        5,
-        "the drag to move the gizmo",
-    )
+    # Projected after the recording has started, not before: run alone, this test projected
+    # with the camera the page had not reported yet and grabbed beside the arrow (3 of 3 runs).
+    # Up to three drags, each projecting with the camera as reported then, for a page that is
+    # slow to draw on a loaded machine (one failure in a full run).
+    for attempt in range(3):
+        origin = np.array(project(client, start))
+        ends = [np.array(project(client, start + 0.8 * 0.03 * axes[:, k])) for k in range(3)]
+        k = int(np.argmax([np.linalg.norm(e - origin) for e in ends]))  # longest arrow on screen
+        grab = origin + 0.8 * (ends[k] - origin)
+        direction = (ends[k] - origin) / np.linalg.norm(ends[k] - origin)
+        page.mouse.move(*grab)
+        time.sleep(0.2)
+        page.mouse.down()
+        for s in range(1, 13):
+            page.mouse.move(*(grab + direction * 6 * s))
+            time.sleep(0.03)
+        page.mouse.up()
+        try:
+            moved = wait_for(
+                lambda: (
+                    np.array(gizmo.position)
+                    if np.linalg.norm(gizmo.position - start) > 5e-3
+                    else None
+                ),
+                3,
+                "the drag to move the gizmo",
+            )
+            break
+        except AssertionError:
+            if attempt == 2:
+                raise
+            time.sleep(1.0)
     sim_wait(app, 0.8)
     end = np.array(gizmo.position)
     path = stop(page, app)
     d = end - start
-    print(f"drag moved the gizmo {np.round(d * 1e3, 2)} mm along axis {k}")
+    print(f"drag {attempt + 1} moved the gizmo {np.round(d * 1e3, 2)} mm along axis {k}")
     assert np.linalg.norm(d) > 5e-3 and np.array_equal(end, moved)
     along = float(d @ axes[:, k])
     assert along > 0.8 * np.linalg.norm(d), f"drag moved {d} m, not along axis {k}"
