@@ -39,7 +39,7 @@ import json
 import time
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -68,14 +68,24 @@ def adjusted_rand_index(a: np.ndarray, b: np.ndarray) -> float:
     return 1.0 if top == expected else (index - expected) / (top - expected)
 
 
-def decompose(lib: Library, demo: Demonstration) -> list[tuple[str, float, float, int, bool, bool]]:
-    """(arm, t0 s, t1 s, primitive id or -1, hold, loaded hold) per run of `Library.decompose`
-    (what `Library.learn` would do, nothing added)."""
+class Span(NamedTuple):
+    """One run of `Library.decompose` on one arm."""
+
+    arm: str
+    t0: float  # s
+    t1: float  # s
+    pid: int  # the matched primitive, or -1
+    hold: bool
+    loaded: bool  # a hold under load
+
+
+def decompose(lib: Library, demo: Demonstration) -> list[Span]:
+    """The runs of `Library.decompose` (what `Library.learn` would do, nothing added)."""
     out = []
     for run in lib.decompose(demo):
         seg = run.segment
         pid = run.primitive if run.primitive is not None else -1
-        out.append((seg.source[1], seg.source[2], seg.source[3], pid, seg.still, seg.loaded))
+        out.append(Span(seg.source[1], seg.source[2], seg.source[3], pid, seg.still, seg.loaded))
     return out
 
 
@@ -101,11 +111,11 @@ def evaluate(lib: Library, path: Path) -> dict[str, Any]:
     segs = decompose(lib, demo)
     by_pid: dict[int, list[tuple[float, float]]] = defaultdict(list)
     loaded_pids = set()
-    for _, a, b, pid, hold, loaded in segs:
-        if pid > 0 and (not hold or loaded):  # a motion or a pull held, not a slack hold
-            by_pid[pid].append((a, b))
-            if hold:
-                loaded_pids.add(pid)
+    for r in segs:
+        if r.pid > 0 and (not r.hold or r.loaded):  # a motion or a pull held, not a slack hold
+            by_pid[r.pid].append((r.t0, r.t1))
+            if r.hold:
+                loaded_pids.add(r.pid)
     matched_phases, by_motions = [], []
     for ph in phases:
         s0, s1 = ph["start_s"], ph["end_s"]
@@ -116,8 +126,8 @@ def evaluate(lib: Library, path: Path) -> dict[str, Any]:
         by_motions.append(best_motion > MAJORITY * (s1 - s0))
     arms = list(demo.arms)
     learned = np.zeros((t.size, len(arms)), dtype=int)
-    for arm, a, b, pid, *_ in segs:
-        learned[(t >= a) & (t <= b), arms.index(arm)] = pid
+    for r in segs:
+        learned[(t >= r.t0) & (t <= r.t1), arms.index(r.arm)] = r.pid
     scripted = np.full(t.size, PAUSE_ID)
     for k, ph in enumerate(phases):
         scripted[(t >= ph["start_s"]) & (t <= ph["end_s"])] = k
@@ -126,14 +136,14 @@ def evaluate(lib: Library, path: Path) -> dict[str, Any]:
     covered = np.ones(t.size, dtype=bool)  # every arm's segment there is a known primitive
     for arm in arms:
         mask = np.zeros(t.size, dtype=bool)
-        for arm_, a, b, pid, *_ in segs:
-            if arm_ == arm and pid > 0:
-                mask |= (t >= a) & (t <= b)
+        for r in segs:
+            if r.arm == arm and r.pid > 0:
+                mask |= (t >= r.t0) & (t <= r.t1)
         covered &= mask
     known = float(np.count_nonzero(covered)) / max(t.size - 1, 1) * duration
-    motions = [(a, b) for _, a, b, _, hold, _ in segs if not hold]
+    motions = [(r.t0, r.t1) for r in segs if not r.hold]
     moving = union_length(motions)
-    known_moving = union_length([(a, b) for _, a, b, pid, hold, _ in segs if pid > 0 and not hold])
+    known_moving = union_length([(r.t0, r.t1) for r in segs if r.pid > 0 and not r.hold])
     return {
         "phases": matched_phases,
         "phases_by_motions": by_motions,
@@ -142,7 +152,7 @@ def evaluate(lib: Library, path: Path) -> dict[str, Any]:
         "coverage": known / duration,
         "coverage_of_segmented": known_moving / moving if moving > 0 else 0.0,
         "segments": len(segs),
-        "known_segments": sum(pid > 0 for _, _, _, pid, *_ in segs),
+        "known_segments": sum(r.pid > 0 for r in segs),
     }
 
 

@@ -150,6 +150,7 @@ class Library:
 
     def _describe(self, pieces: _ArmPieces, i0: int, i1: int) -> Segment:
         t, arm, sl = pieces.t, pieces.arm, slice(i0, i1 + 1)
+        still = is_still(arm, i0, i1)
         return describe_segment(
             t[sl],
             arm.pos[sl],
@@ -158,8 +159,8 @@ class Library:
             grip_state(t, pieces.closed, i0, i1),
             source=(pieces.demo, pieces.name, float(t[i0]), float(t[i1])),
             vertical=self.config.vertical,
-            still=(still := is_still(arm, i0, i1)),
-            loaded=still and is_loaded(arm, i0, i1),
+            still=still,
+            loaded=still and is_loaded(arm, i0, i1),  # motions are never loaded holds
         )
 
     def segments(self, demo: Demonstration) -> list[Segment]:
