@@ -25,7 +25,7 @@ from learning.primitives import (
     geodesic_angles,
     pooled_spread,
 )
-from learning.segmentation import detect_boundaries
+from learning.segmentation import detect_boundaries, jaw_levels
 
 MIN_EXTENT_M = 0.003  # m, bounding-box diagonal below which a segment is still (path length
 # is not used: tremor adds to it in proportion to the duration)
@@ -136,7 +136,7 @@ class Library:
         idx = np.searchsorted(t, piece_cuts(demo))
         out = []
         for name, arm in arms:
-            closed = closed_jaws(arm.grip)
+            closed = closed_jaws(t, arm.grip)
             ranges = []
             for i0, j in zip(idx[:-1], idx[1:], strict=True):
                 i1 = min(int(j), t.size - 1)
@@ -418,12 +418,12 @@ def piece_cuts(demo: Demonstration) -> np.ndarray:
     )
 
 
-def closed_jaws(grip: npt.ArrayLike) -> np.ndarray:
-    """(N,) True where the jaws are closed: the opening below half-way between its 5th and 95th
-    percentiles over the recording (all open if it never changes)."""
+def closed_jaws(t: npt.ArrayLike, grip: npt.ArrayLike) -> np.ndarray:
+    """(N,) True where the jaws are closed: the opening below half-way between the closed and
+    open levels of the demonstration so far (`learning.segmentation.jaw_levels`)."""
     g = np.asarray(grip, dtype=np.float64)
-    lo, hi = np.percentile(g, [5, 95])
-    return g < lo + 0.5 * (hi - lo) if hi - lo > 1e-9 else np.zeros(g.size, bool)
+    lo, hi = jaw_levels(t, g)
+    return g < lo + 0.5 * (hi - lo)
 
 
 def is_still(arm: ArmTrack, i0: int, i1: int) -> bool:

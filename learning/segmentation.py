@@ -6,8 +6,9 @@ Cues, each found with a threshold taken from the demonstration itself:
   of the demonstration so far, `_running_peak`) for at least `MIN_DWELL_S`; its edges are the
   stop and the restart. Two dwells are one when what moves between them is a jolt (shorter
   than `MERGE_GAP_S`) or a correction (no arm travels `MIN_MOVE_M`);
-- gripper: the jaw opening crossing half-way between its robust closed and open levels, with
-  hysteresis; a closing ends a primitive when the jaws have closed, an opening starts one;
+- gripper: the jaw opening crossing half-way between its robust closed and open levels (of the
+  demonstration so far, `jaw_levels`), with hysteresis; a closing ends a primitive when the
+  jaws have closed, an opening starts one;
 - force: the force magnitude crossing median + `MAD_K` x MAD (onset) and back (release);
 - turn: peaks of the path curvature of moving stretches above median + `MAD_K` x MAD;
 - handoff (optional, `handoffs=True`): one arm stops (or starts) while another keeps moving, so
@@ -30,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from scipy.ndimage import median_filter
 from scipy.signal import butter, sosfiltfilt
 
 from learning.exceptions import LearningError
@@ -43,6 +45,10 @@ MIN_DWELL_S = 0.03  # s, shortest dwell; the instant zero between two sub-moves 
 MIN_PRIMITIVE_S = 0.1  # s, boundaries closer than this are one boundary
 GRIP_HYSTERESIS = 0.15  # fraction of the closed-open range around the half-way level
 GRIP_SETTLED = 1e-4  # of the closed-open range per sample: the ramp has stopped
+GRIP_MIN_RANGE = 0.2  # of the full opening: a smaller closed-open range is no opening yet (jaws
+# closed on the thread read 0.02-0.05 as they squeeze it)
+GRIP_MEDIAN_S = 0.5  # s, median filter of the opening before its levels: a spike or the ringing
+# of a fast opening (0.67-0.8 for about 1 s before it settles at 0.55) is no level
 MERGE_GAP_S = (
     0.15  # s, a movement this short between two dwells is a jolt (contact), not a primitive
 )
@@ -109,31 +115,35 @@ def _check_channel(x: npt.ArrayLike, n: int, width: int | None, name: str) -> np
 def grip_events(t: np.ndarray, grip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) when the jaws have settled closed and when they start opening.
 
-    The levels are the 5th and 95th percentiles of the opening (closed and open); a closing or
-    opening is a crossing of half-way with `GRIP_HYSTERESIS` either side. A closing is timed
-    where the opening stops falling (it settles on the thread or at the stop), an opening where
-    it starts rising, both walking from the crossing along the monotone stretch of the ramp.
+    The levels are the closed and open levels of the demonstration so far (`jaw_levels`); a
+    closing or opening is a crossing of half-way with `GRIP_HYSTERESIS` either side. A closing
+    is timed where the opening stops falling (it settles on the thread or at the stop), an
+    opening where it starts rising, both walking from the crossing along the monotone stretch
+    of the ramp.
     """
-    lo, hi = np.percentile(grip, [5.0, 95.0])
-    if hi - lo < 1e-6:
+    lo, hi = jaw_levels(t, grip)
+    span = hi - lo
+    if not np.any(span >= GRIP_MIN_RANGE):
         return np.empty(0), np.empty(0)
-    mid, band = 0.5 * (lo + hi), GRIP_HYSTERESIS * (hi - lo)
-    still = GRIP_SETTLED * (hi - lo)  # per sample: less change than this is no motion
+    mid, band = 0.5 * (lo + hi), GRIP_HYSTERESIS * span
+    still = GRIP_SETTLED * span  # per sample: less change than this is no motion
     closings: list[float] = []
     openings: list[float] = []
     n = len(grip)
-    state = "open" if grip[0] > mid else "closed"
+    state = "open" if grip[0] > mid[0] else "closed"
     for i in range(1, n):
-        if state == "open" and grip[i] < mid - band:
+        if span[i] < GRIP_MIN_RANGE:
+            continue
+        if state == "open" and grip[i] < mid[i] - band[i]:
             state = "closed"
             j = i
-            while j + 1 < n and grip[j] - grip[j + 1] > still:
+            while j + 1 < n and grip[j] - grip[j + 1] > still[i]:
                 j += 1
             closings.append(float(t[j]))
-        elif state == "closed" and grip[i] > mid + band:
+        elif state == "closed" and grip[i] > mid[i] + band[i]:
             state = "open"
             j = i
-            while j > 0 and grip[j] - grip[j - 1] > still:
+            while j > 0 and grip[j] - grip[j - 1] > still[i]:
                 j -= 1
             openings.append(float(t[j]))
     return np.asarray(closings), np.asarray(openings)
@@ -155,18 +165,53 @@ def _curvature_peaks(
     return _suppress(np.asarray(peaks, dtype=int), kappa, min_gap)
 
 
-def _running_peak(speed: np.ndarray, rate: float) -> np.ndarray:
-    """(N,) the robust peak speed (`PEAK_PERCENTILE`) of the samples up to each one, at least
-    the first `PEAK_WARMUP_S`, re-read every `PEAK_STEP_S`: a prefix of a demonstration is cut
-    the same whatever follows it (two demonstrations that start alike are cut alike there,
-    and so are read as the same primitives), as an on-line segmentation must."""
-    n = len(speed)
-    warm = min(n, max(2, int(round(PEAK_WARMUP_S * rate))))
-    step = max(1, int(round(PEAK_STEP_S * rate)))
-    out = np.empty(n)
+def running_percentiles(
+    t: np.ndarray,
+    x: np.ndarray,
+    q: Sequence[float],
+    warmup_s: float = PEAK_WARMUP_S,
+    step_s: float = PEAK_STEP_S,
+) -> np.ndarray:
+    """(N, len(q)) the percentiles `q` of `x` over the samples up to each one, at least those of
+    the first `warmup_s` seconds, re-read every `step_s`: a prefix of a demonstration is read
+    the same whatever follows it (two demonstrations that start alike are cut alike there, and
+    so are read as the same primitives), as an on-line segmentation must."""
+    n = len(x)
+    rate = (n - 1) / (t[-1] - t[0]) if n > 1 and t[-1] > t[0] else 1.0
+    warm = min(n, max(2, int(round(warmup_s * rate))))
+    step = max(1, int(round(step_s * rate)))
+    out = np.empty((n, len(q)))
     for i in range(0, n, step):
-        out[i : i + step] = np.percentile(speed[: max(warm, i + 1)], PEAK_PERCENTILE)
+        out[i : i + step] = np.percentile(x[: max(warm, i + 1)], q)
     return out
+
+
+def _running_peak(t: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """(N,) the robust peak speed (`PEAK_PERCENTILE`) of the demonstration so far
+    (`running_percentiles`)."""
+    return running_percentiles(t, speed, [PEAK_PERCENTILE])[:, 0]
+
+
+def jaw_levels(t: npt.ArrayLike, grip: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) closed and open levels of the jaw opening (0 closed ... 1 fully open) at each
+    sample: the lowest and highest opening of the demonstration so far, median-filtered over
+    `GRIP_MEDIAN_S` so that a spike is no level. A prefix of a demonstration is read the same
+    whatever follows it. Before the range reaches `GRIP_MIN_RANGE` (the jaws have not moved
+    yet) the levels are those of the first sample at which it does, so a stretch before the
+    first movement is in the state that movement leaves; 0 and 1 (the opening's own scale) if
+    the jaws never move that far."""
+    g = np.asarray(grip, dtype=np.float64)
+    tt = np.asarray(t, dtype=np.float64)
+    n = len(g)
+    rate = (n - 1) / (tt[-1] - tt[0]) if n > 1 and tt[-1] > tt[0] else 1.0
+    size = 2 * max(0, int(round(0.5 * GRIP_MEDIAN_S * rate))) + 1
+    smooth = median_filter(g, size=size, mode="nearest")
+    lo, hi = np.minimum.accumulate(smooth), np.maximum.accumulate(smooth)
+    known = np.flatnonzero(hi - lo >= GRIP_MIN_RANGE)
+    if known.size == 0:  # never opened or closed: read against the opening's own scale
+        return np.zeros(n), np.ones(n)
+    lo[: known[0]], hi[: known[0]] = lo[known[0]], hi[known[0]]
+    return lo, hi
 
 
 def _suppress(idx: np.ndarray, strength: np.ndarray, min_gap: int) -> np.ndarray:
@@ -230,7 +275,7 @@ def detect_boundaries(
         smoothed.append(pos)
         speeds.append(np.linalg.norm(np.gradient(pos, tt, axis=0), axis=1))
     speed = np.max(speeds, axis=0)  # a demonstration moves while any arm moves
-    threshold_at = still_fraction * _running_peak(speed, rate)
+    threshold_at = still_fraction * _running_peak(tt, speed)
     threshold = float(threshold_at[-1])
     # The zero-phase filter rings for about half a period of its cut-off at each end of the
     # record: there the state is the one just inside.

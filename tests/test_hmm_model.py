@@ -87,7 +87,7 @@ def test_decoded_holds_are_the_library_holds_of_their_gripper_states(learned):
     for arm in demo.arms:
         mine = [s for s in spans if s.arm == arm]
         assert all(a.end_s <= b.start_s + 1e-9 for a, b in zip(mine, mine[1:]))  # no overlap
-        closed = closed_jaws(demo.arms[arm].grip)
+        closed = closed_jaws(t, demo.arms[arm].grip)
         for s in mine:  # a span named a hold is still, with the hold's gripper states
             i0, i1 = np.searchsorted(t, s.start_s), min(np.searchsorted(t, s.end_s), len(t) - 1)
             if s.name in holds:

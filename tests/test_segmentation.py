@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from learning.boundary_metrics import score_boundaries
-from learning.segmentation import detect_boundaries
+from learning.library import closed_jaws
+from learning.segmentation import detect_boundaries, grip_events
 
 RATE_HZ = 500.0
 SAMPLES = Path(__file__).resolve().parents[1] / "recordings" / "samples"
@@ -78,6 +79,43 @@ def test_a_prefix_is_cut_the_same_whatever_follows_it():
     np.testing.assert_allclose(cut_a[cut_a < prefix], cut_b[cut_b < prefix], atol=1e-9)
     truth = truth[truth < prefix]
     assert score_boundaries(cut_b[cut_b < prefix], truth).true_positives == len(truth)
+
+
+def _jaws(t: np.ndarray, ramps: list[tuple[float, float]], start: float) -> np.ndarray:
+    """A jaw opening from `start`, ramping over 0.2 s to each (time s, level) in turn."""
+    g = np.full(len(t), start)
+    for t0, level in ramps:
+        frm = g[np.searchsorted(t, t0)]
+        s = np.clip((t - t0) / 0.2, 0.0, 1.0)
+        g = np.where(t >= t0, frm + s * (level - frm), g)
+    return g
+
+
+def test_a_prefix_reads_the_jaws_the_same_whatever_follows_it():
+    """The jaws' closed and open levels come from the demonstration so far: a demonstration
+    that later opens its jaws wide has the same grip events and jaw states before that as one
+    that does not (with levels from the whole recording its first opening, to 0.55 of 0.95,
+    never crossed half-way plus hysteresis, and twins that start alike were read apart)."""
+    t, pos = _smoothstep_path(
+        [(1.0, np.zeros(3)), (2.0, np.array([0.03, 0.0, 0.0])), (4.0, np.zeros(3))],
+        np.random.default_rng(2),
+    )
+    early = [(1.0, 0.55), (3.0, 0.02)]
+    narrow = _jaws(t, [*early, (5.5, 0.55)], start=0.02)
+    wide = _jaws(t, [*early, (5.5, 0.95)], start=0.02)
+    prefix = 5.4  # s, before the openings part
+    (c_a, o_a), (closings, openings) = grip_events(t, narrow), grip_events(t, wide)
+    np.testing.assert_array_equal(c_a[c_a < prefix], closings[closings < prefix])
+    np.testing.assert_array_equal(o_a[o_a < prefix], openings[openings < prefix])
+    assert np.abs(openings[openings < prefix] - 1.0).max() < 0.02, openings
+    assert np.abs(closings[closings < prefix] - 3.2).max() < 0.02, closings
+    inside = t < prefix
+    assert np.array_equal(closed_jaws(t, narrow)[inside], closed_jaws(t, wide)[inside])
+    assert closed_jaws(t, wide)[t < 0.9].all()  # closed before the first move, as it leaves
+    assert not closed_jaws(t, wide)[(t > 1.3) & (t < 2.9)].any()
+    # jaws that never move 0.2 are read against the opening's own scale (0 closed, 1 open)
+    assert closed_jaws(t, 0.05 + 0.04 * np.sin(t)).all()
+    assert not closed_jaws(t, np.full(len(t), 0.8)).any()
 
 
 def test_a_correction_between_two_stops_is_no_primitive_but_a_short_move_is():

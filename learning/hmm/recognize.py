@@ -110,7 +110,7 @@ class HoldReader:
         self.demo = demo
         self.t = np.asarray(demo.t, dtype=np.float64)
         self.symbols = model.hold_symbols()
-        self._closed = {arm: closed_jaws(a.grip) for arm, a in demo.arms.items()}
+        self._closed = {arm: closed_jaws(self.t, a.grip) for arm, a in demo.arms.items()}
 
     def hold(self, arm: str, t0: float, t1: float) -> str | None:
         """The hold primitive that samples t0..t1 s of `arm` are, or None when they move or
