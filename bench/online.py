@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from learning.hmm import store
+from learning.hmm.character import as_hmmlearn
 from learning.hmm.features import OBS_STEP, SAMPLE_DT_S, arm_observations
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.streaming import ArmSample, StreamingRecognizer
@@ -54,10 +55,12 @@ def main() -> None:
     n_states = sum(c.n_states for c in rec.composites.values()) + sum(
         c.n_states for c in rec.pooled.values()
     )
+    n_entry_states = sum(b.n_states for b in rec.banks.values())
+    n_filters = len(rec.filters) + len(rec.pooled_filters) + len(rec.bank_filters)
     print(
         f"model: {len(model.characters)} characters, {len(model.skills)} skills, "
-        f"{len(rec.filters) + len(rec.pooled_filters)} filters, {n_states} states in all; "
-        f"streaming {path.name} ({len(demo.t)} samples)"
+        f"{n_filters} filters, {n_states} composite states and {n_entry_states} entry-model "
+        f"states in all; streaming {path.name} ({len(demo.t)} samples)"
     )
     arms = rec.arms
     samples = [
@@ -109,6 +112,22 @@ def main() -> None:
         x = obs[key[1]][: f.t]
         ref = models[key].score(x)
         worst_rel = max(worst_rel, abs(f.log_likelihood() - ref) / abs(ref))
+    # The entry models (stacked in one sparse filter per arm): each entry against hmmlearn.
+    worst_entry = 0.0
+    for arm, bank in rec.banks.items():
+        f = rec.bank_filters[arm]
+        assert f.log_alpha is not None
+        ours = bank.entry_log_likelihoods(f.log_alpha)
+        x = obs[arm][: f.t]
+        for e in range(len(bank.demos)):
+            sl = slice(bank.bounds[e], bank.bounds[e + 1])
+            ref = as_hmmlearn(
+                np.exp(bank.log_start[sl]),
+                bank.trans[sl, sl].toarray(),
+                model.table.means[bank.rows[sl]],
+                model.table.variances[bank.rows[sl]],
+            ).score(x)
+            worst_entry = max(worst_entry, abs(ours[e] - ref) / abs(ref))
     print(
         f"streaming: {ours_ms:.4f} ms per sample on average (p99 {p99_ms:.3f} ms, worst "
         f"{worst_ms:.3f} ms: the samples that complete an observation), target {TARGET_MS} ms"
@@ -118,7 +137,10 @@ def main() -> None:
         + ", ".join(f"{v:.2f} ms per sample at {k:g} s" for k, v in base.items())
         + f" ({base[PREFIXES_S[-1]] / ours_ms:.0f}x ours at {PREFIXES_S[-1]:g} s)"
     )
-    print(f"largest relative difference of the log-likelihoods: {worst_rel:.2e}")
+    print(
+        f"largest relative difference of the log-likelihoods from hmmlearn's: {worst_rel:.2e} "
+        f"(skill composites), {worst_entry:.2e} (entry models)"
+    )
     print(
         json.dumps(
             {
@@ -128,9 +150,11 @@ def main() -> None:
                 **{f"hmmlearn_prefix_{k:g}s_ms_per_sample": round(v, 3) for k, v in base.items()},
                 "speedup_at_10s_x": round(base[10.0] / ours_ms, 1),
                 "loglik_max_rel_diff": float(f"{worst_rel:.2e}"),
+                "entry_loglik_max_rel_diff": float(f"{worst_entry:.2e}"),
                 "target_ms_per_sample": TARGET_MS,
                 "characters": len(model.characters),
                 "states_total": n_states,
+                "entry_states_total": n_entry_states,
                 "samples": len(samples),
             }
         )

@@ -12,6 +12,7 @@ for every new observation; `ForwardFilter.step` costs one pass over the nonzero 
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from learning.hmm.exceptions import HMMError
 
@@ -48,40 +49,48 @@ def forward_log_likelihood(
 class ForwardFilter:
     """Streaming forward filter: `step` takes one observation's log emissions (S,)."""
 
-    def __init__(self, log_start: np.ndarray, trans: np.ndarray) -> None:
-        """Args: log_start (S,) log start probabilities; trans (S, S) transition matrix."""
+    def __init__(self, log_start: np.ndarray, trans: np.ndarray | sp.spmatrix) -> None:
+        """Args: log_start (S,) log start probabilities; trans (S, S) transition matrix, dense
+        or scipy sparse (a sparse one runs on its nonzeros alone, without the dense block)."""
         self.log_start = np.asarray(log_start, dtype=np.float64)
-        self.trans = np.asarray(trans, dtype=np.float64)
-        if self.trans.shape != (self.log_start.size,) * 2:
-            raise HMMError(
-                f"transition matrix {self.trans.shape} does not match {self.log_start.size} states"
-            )
         n = self.log_start.size
-        cols, rows = np.nonzero(self.trans.T)  # sorted by column
-        # Columns with many predecessors (a composite's first states: every primitive's last
-        # state and every rest leads there) and the rows that lead to all of them form a block
-        # B = trans[R][:, D] without zeros. One shared maximum over R is exact for it: each
-        # column keeps its largest term exp(0) B_ij > 0, and what underflows is below 1e-308
-        # of that. It runs dense, through BLAS; the other entries stay sparse, and the two
-        # parts of a column in D are added in log space.
-        fan_in = np.bincount(cols, minlength=n)
-        dense = np.flatnonzero(fan_in >= DENSE_FAN_IN)
-        feed = np.flatnonzero(
-            np.all(self.trans[:, dense] > BLOCK_MIN, axis=1) if dense.size else np.zeros(n, bool)
-        )
-        if dense.size and feed.size:
-            self._dense, self._feed = dense, feed
-            self._block = self.trans[np.ix_(feed, dense)]
-            keep = ~(np.isin(cols, dense) & np.isin(rows, feed))
-            cols, rows = cols[keep], rows[keep]
+        if trans.shape != (n, n):
+            raise HMMError(f"transition matrix {trans.shape} does not match {n} states")
+        self._dense = self._feed = np.zeros(0, dtype=np.int64)
+        self._block = np.zeros((0, 0))
+        if sp.issparse(trans):
+            coo = sp.coo_matrix(trans)
+            nz = coo.data > 0
+            order = np.lexsort((coo.row[nz], coo.col[nz]))
+            cols, rows = coo.col[nz][order], coo.row[nz][order]
+            probs = coo.data[nz][order].astype(np.float64)
         else:
-            self._dense = self._feed = np.zeros(0, dtype=np.int64)
-            self._block = np.zeros((0, 0))
+            dense_trans = np.asarray(trans, dtype=np.float64)
+            cols, rows = np.nonzero(dense_trans.T)  # sorted by column
+            # Columns with many predecessors (a composite's first states: every primitive's
+            # last state and every rest leads there) and the rows that lead to all of them form
+            # a block B = trans[R][:, D] without zeros. One shared maximum over R is exact for
+            # it: each column keeps its largest term exp(0) B_ij > 0, and what underflows is
+            # below 1e-308 of that. It runs dense, through BLAS; the other entries stay sparse,
+            # and the two parts of a column in D are added in log space.
+            fan_in = np.bincount(cols, minlength=n)
+            dense = np.flatnonzero(fan_in >= DENSE_FAN_IN)
+            feed = np.flatnonzero(
+                np.all(dense_trans[:, dense] > BLOCK_MIN, axis=1)
+                if dense.size
+                else np.zeros(n, bool)
+            )
+            if dense.size and feed.size:
+                self._dense, self._feed = dense, feed
+                self._block = dense_trans[np.ix_(feed, dense)]
+                keep = ~(np.isin(cols, dense) & np.isin(rows, feed))
+                cols, rows = cols[keep], rows[keep]
+            probs = dense_trans[rows, cols]
         # A column without a sparse entry (the opening rest; a column of the block alone)
         # gets one -inf entry, so every column has a segment.
         lonely = np.setdiff1d(np.arange(n), cols)
         with np.errstate(divide="ignore"):
-            log_a = np.log(self.trans[rows, cols])
+            log_a = np.log(probs)
         order = np.argsort(np.concatenate([cols, lonely]), kind="stable")
         cols = np.concatenate([cols, lonely])[order]
         rows = np.concatenate([rows, lonely])[order]

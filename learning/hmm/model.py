@@ -30,6 +30,7 @@ import numpy as np
 from learning.hmm.character import CharacterHMM, fit_character
 from learning.hmm.composite import CompositeHMM, EmissionTable, build_composite
 from learning.hmm.dictionary import Dictionary, Entry
+from learning.hmm.entries import EntryBank, build_entry_bank
 from learning.hmm.exceptions import HMMError
 from learning.hmm.features import Observations, arm_observations
 from learning.hmm.words import REST, Run, WordModel, merge
@@ -279,6 +280,18 @@ class HierarchicalModel:
         key = "table"
         if key not in self._cache:
             self._cache[key] = EmissionTable.build(self.rest, self.characters)
+        return self._cache[key]  # type: ignore[return-value]
+
+    def entry_bank(self, arm: str) -> EntryBank:
+        """The entry models of every kept demonstration on one arm (`learning/hmm/entries.py`)."""
+        key = f"entries/{arm}"
+        if key not in self._cache:
+            self._cache[key] = build_entry_bank(
+                {n: runs[arm] for n, runs in self.sequences.items() if arm in runs},
+                {n: rec.skill for n, rec in self.demos.items()},
+                self.characters,
+                self.table,
+            )
         return self._cache[key]  # type: ignore[return-value]
 
     def composite(self, skill: str | None, arm: str) -> CompositeHMM:

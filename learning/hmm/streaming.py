@@ -5,11 +5,13 @@ observation's log densities are computed once for the whole emission table, then
 filter advances by one step (`learning/hmm/forward.py`):
 
 - one filter per (skill, arm) on the skill's composite: log P(o_1..o_t | skill, arm);
-- one filter per arm on the pooled composite: the primitive posterior P(primitive_t | o_1..o_t).
+- one filter per arm on the pooled composite: the primitive posterior P(primitive_t | o_1..o_t);
+- one filter per arm on the stacked entry models (`learning/hmm/entries.py`): log P(o_1..o_t |
+  entry, arm) for every dictionary entry.
 
 Primitives are recognized when their run on the pooled filter is over, and pushed to the
 dictionary's `PrefixMatcher`; the skill posterior (`skill_posterior`) combines its edit
-distances with the skill filters' log-likelihoods. The skill filters alone give
+distances with the entry models' likelihoods. The skill filters (first-order word models) give
 `word_posterior`: P(k | o) proportional to exp(w sum over arms of
 log P(o_arm | k)), uniform prior, `finished=True` adding each composite's end probabilities.
 w is `EVIDENCE_WEIGHT`, 1 (the textbook posterior; 0.1, for observations 20 ms apart being far
@@ -26,7 +28,7 @@ import numpy.typing as npt
 
 from learning.hmm.dictionary import TAU, DictionaryQuery, PrefixMatcher
 from learning.hmm.features import CausalFeatures
-from learning.hmm.forward import ForwardFilter
+from learning.hmm.forward import ForwardFilter, logsumexp
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.words import REST
 
@@ -72,6 +74,10 @@ class StreamingRecognizer:
         self.pooled_filters = {
             a: ForwardFilter(c.log_start, c.trans) for a, c in self.pooled.items()
         }
+        self.banks = {a: model.entry_bank(a) for a in self.arms}
+        self.bank_filters = {
+            a: ForwardFilter(b.log_start, b.trans) for a, b in self.banks.items()
+        }
         self._symbols = {a: c.symbols for a, c in self.pooled.items()}
         self._lead = {a: (REST, 0) for a in self.arms}
         self._run = {a: REST for a in self.arms}  # the confirmed run going on
@@ -96,6 +102,8 @@ class StreamingRecognizer:
         """Advance every filter by one observation given the table's log densities per arm."""
         for (_, arm), f in self.filters.items():
             f.step(log_b[arm][self.composites[(_, arm)].rows])
+        for arm, f in self.bank_filters.items():
+            f.step(log_b[arm][self.banks[arm].rows])
         for arm, f in self.pooled_filters.items():
             f.step(log_b[arm][self.pooled[arm].rows])
             self._track(arm, f)
@@ -141,14 +149,41 @@ class StreamingRecognizer:
             out[k] = total
         return out
 
+    def entry_log_likelihoods(self, *, finished: bool = False) -> dict[str, float]:
+        """Skill -> log of the mean over its demonstrations of P(o | entry), each entry's
+        likelihood the product over the arms of its entry model's (`learning/hmm/entries.py`;
+        with end probabilities if finished). A demonstration without an entry on every arm is
+        left out."""
+        per_demo: dict[str, list[float]] = {}
+        for arm, bank in self.banks.items():
+            f = self.bank_filters[arm]
+            ll = (
+                np.zeros(len(bank.demos))
+                if f.log_alpha is None
+                else bank.entry_log_likelihoods(f.log_alpha, finished=finished)
+            )
+            for d, v in zip(bank.demos, ll, strict=True):
+                per_demo.setdefault(d, []).append(float(v))
+        out = {}
+        for k in self.skills:
+            v = np.asarray(
+                [
+                    sum(x)
+                    for d, x in per_demo.items()
+                    if len(x) == len(self.arms) and self.model.demos[d].skill == k
+                ]
+            )
+            out[k] = logsumexp(v) - float(np.log(v.size)) if v.size else float("-inf")
+        return out
+
     def skill_posterior(self, *, finished: bool = False) -> dict[str, float]:
         """Skill -> probability, best first, proportional to exp(-d_k / TAU + WORD_WEIGHT
         (log P(o | k) - max)): d_k the dictionary's edit distance for the primitives recognized
         so far (`PrefixMatcher`; whole entries when `finished`, after `finish`), log P(o | k)
-        the skill filters' log-likelihood summed over the arms (with end probabilities when
+        the entry models' likelihood (`entry_log_likelihoods`, with end probabilities when
         `finished`)."""
         d = self.matcher.distances(complete=finished)
-        ll = self.log_likelihoods(finished=finished)
+        ll = self.entry_log_likelihoods(finished=finished)
         top = max(ll.values())
         return self._ranked(
             [-d.get(k, 0.0) / TAU + WORD_WEIGHT * self.weight * (ll[k] - top) for k in self.skills]
