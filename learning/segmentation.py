@@ -122,9 +122,7 @@ def grip_events(t: np.ndarray, grip: np.ndarray) -> tuple[np.ndarray, np.ndarray
     of the ramp.
     """
     lo, hi = jaw_levels(t, grip)
-    span = hi - lo
-    if not np.any(span >= GRIP_MIN_RANGE):
-        return np.empty(0), np.empty(0)
+    span = hi - lo  # at least GRIP_MIN_RANGE everywhere (jaw_levels)
     mid, band = 0.5 * (lo + hi), GRIP_HYSTERESIS * span
     still = GRIP_SETTLED * span  # per sample: less change than this is no motion
     closings: list[float] = []
@@ -132,8 +130,6 @@ def grip_events(t: np.ndarray, grip: np.ndarray) -> tuple[np.ndarray, np.ndarray
     n = len(grip)
     state = "open" if grip[0] > mid[0] else "closed"
     for i in range(1, n):
-        if span[i] < GRIP_MIN_RANGE:
-            continue
         if state == "open" and grip[i] < mid[i] - band[i]:
             state = "closed"
             j = i
@@ -165,41 +161,29 @@ def _curvature_peaks(
     return _suppress(np.asarray(peaks, dtype=int), kappa, min_gap)
 
 
-def running_percentiles(
-    t: np.ndarray,
-    x: np.ndarray,
-    q: Sequence[float],
-    warmup_s: float = PEAK_WARMUP_S,
-    step_s: float = PEAK_STEP_S,
-) -> np.ndarray:
-    """(N, len(q)) the percentiles `q` of `x` over the samples up to each one, at least those of
-    the first `warmup_s` seconds, re-read every `step_s`: a prefix of a demonstration is read
-    the same whatever follows it (two demonstrations that start alike are cut alike there, and
-    so are read as the same primitives), as an on-line segmentation must."""
-    n = len(x)
-    rate = (n - 1) / (t[-1] - t[0]) if n > 1 and t[-1] > t[0] else 1.0
-    warm = min(n, max(2, int(round(warmup_s * rate))))
-    step = max(1, int(round(step_s * rate)))
-    out = np.empty((n, len(q)))
+def _running_peak(speed: np.ndarray, rate: float) -> np.ndarray:
+    """(N,) the robust peak speed (`PEAK_PERCENTILE`) of the samples up to each one, at least
+    the first `PEAK_WARMUP_S`, re-read every `PEAK_STEP_S`: a prefix of a demonstration is cut
+    the same whatever follows it (two demonstrations that start alike are cut alike there,
+    and so are read as the same primitives), as an on-line segmentation must."""
+    n = len(speed)
+    warm = min(n, max(2, int(round(PEAK_WARMUP_S * rate))))
+    step = max(1, int(round(PEAK_STEP_S * rate)))
+    out = np.empty(n)
     for i in range(0, n, step):
-        out[i : i + step] = np.percentile(x[: max(warm, i + 1)], q)
+        out[i : i + step] = np.percentile(speed[: max(warm, i + 1)], PEAK_PERCENTILE)
     return out
-
-
-def _running_peak(t: np.ndarray, speed: np.ndarray) -> np.ndarray:
-    """(N,) the robust peak speed (`PEAK_PERCENTILE`) of the demonstration so far
-    (`running_percentiles`)."""
-    return running_percentiles(t, speed, [PEAK_PERCENTILE])[:, 0]
 
 
 def jaw_levels(t: npt.ArrayLike, grip: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """(N,) closed and open levels of the jaw opening (0 closed ... 1 fully open) at each
     sample: the lowest and highest opening of the demonstration so far, median-filtered over
     `GRIP_MEDIAN_S` so that a spike is no level. A prefix of a demonstration is read the same
-    whatever follows it. Before the range reaches `GRIP_MIN_RANGE` (the jaws have not moved
-    yet) the levels are those of the first sample at which it does, so a stretch before the
-    first movement is in the state that movement leaves; 0 and 1 (the opening's own scale) if
-    the jaws never move that far."""
+    whatever follows it, but for the filter's half-width (0.25 s ahead). Before the range
+    reaches `GRIP_MIN_RANGE` (the jaws have not moved yet) the levels are those of the first
+    sample at which it does, so a stretch before the first movement is in the state that
+    movement leaves; 0 and 1 (the opening's own scale) if the jaws never move that far. The
+    range is therefore at least `GRIP_MIN_RANGE` at every sample."""
     g = np.asarray(grip, dtype=np.float64)
     tt = np.asarray(t, dtype=np.float64)
     n = len(g)
@@ -275,7 +259,7 @@ def detect_boundaries(
         smoothed.append(pos)
         speeds.append(np.linalg.norm(np.gradient(pos, tt, axis=0), axis=1))
     speed = np.max(speeds, axis=0)  # a demonstration moves while any arm moves
-    threshold_at = still_fraction * _running_peak(tt, speed)
+    threshold_at = still_fraction * _running_peak(speed, rate)
     threshold = float(threshold_at[-1])
     # The zero-phase filter rings for about half a period of its cut-off at each end of the
     # record: there the state is the one just inside.

@@ -75,9 +75,18 @@ class StreamingRecognizer:
             a: ForwardFilter(c.log_start, c.trans) for a, c in self.pooled.items()
         }
         self.banks = {a: model.entry_bank(a) for a in self.arms}
-        self.bank_filters = {
-            a: ForwardFilter(b.log_start, b.trans) for a, b in self.banks.items()
+        self.bank_filters = {a: ForwardFilter(b.log_start, b.trans) for a, b in self.banks.items()}
+        # The demonstrations with an entry on every arm: each one's entry per arm, and the
+        # entries of each skill among them.
+        first = next(iter(self.banks.values()))
+        whole = [d for d in first.demos if all(d in b.demos for b in self.banks.values())]
+        self._whole = whole
+        self._entry_of = {
+            a: np.asarray([b.demos.index(d) for d in whole], dtype=np.int64)
+            for a, b in self.banks.items()
         }
+        skill_of = [first.skills[first.demos.index(d)] for d in whole]
+        self._entries_of_skill = {k: np.flatnonzero(np.asarray(skill_of) == k) for k in self.skills}
         self._symbols = {a: c.symbols for a, c in self.pooled.items()}
         self._lead = {a: (REST, 0) for a in self.arms}
         self._run = {a: REST for a in self.arms}  # the confirmed run going on
@@ -154,27 +163,16 @@ class StreamingRecognizer:
         likelihood the product over the arms of its entry model's (`learning/hmm/entries.py`;
         with end probabilities if finished). A demonstration without an entry on every arm is
         left out."""
-        per_demo: dict[str, list[float]] = {}
+        total = np.zeros(len(self._whole))
         for arm, bank in self.banks.items():
             f = self.bank_filters[arm]
-            ll = (
-                np.zeros(len(bank.demos))
-                if f.log_alpha is None
-                else bank.entry_log_likelihoods(f.log_alpha, finished=finished)
-            )
-            for d, v in zip(bank.demos, ll, strict=True):
-                per_demo.setdefault(d, []).append(float(v))
-        out = {}
-        for k in self.skills:
-            v = np.asarray(
-                [
-                    sum(x)
-                    for d, x in per_demo.items()
-                    if len(x) == len(self.arms) and self.model.demos[d].skill == k
-                ]
-            )
-            out[k] = logsumexp(v) - float(np.log(v.size)) if v.size else float("-inf")
-        return out
+            if f.log_alpha is not None:
+                ll = bank.entry_log_likelihoods(f.log_alpha, finished=finished)
+                total += ll[self._entry_of[arm]]
+        return {
+            k: logsumexp(total[idx]) - float(np.log(idx.size)) if idx.size else float("-inf")
+            for k, idx in self._entries_of_skill.items()
+        }
 
     def skill_posterior(self, *, finished: bool = False) -> dict[str, float]:
         """Skill -> probability, best first, proportional to exp(-d_k / TAU + WORD_WEIGHT
