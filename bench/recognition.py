@@ -35,7 +35,8 @@ stripped). The scripted labels of the unstripped recordings are read here, for e
   knot demos whose posterior did not reach the threshold before the first sample at which the
   twins differ at all (the literal "stays ambiguous while they are the same": the 1 mm / 5
   degree divergence comes 0.2-0.3 s later, and a recognizer sure in between has seen a real
-  difference); beside it the share first sure 0-`LAG_BAR_S` after that first difference.
+  difference); beside it the share first sure 0-`LAG_BAR_S` after that first difference, and
+  the share unambiguous (and staying so, for the right skill) 0-`LAG_BAR_S` after it.
 
 Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4]
        [--tasks handover,handover_back,knot1,knot2] [--save LIB | --load LIB]
@@ -357,6 +358,18 @@ def main() -> None:
                 [
                     r["first_difference_s"] is not None
                     and (r["first_sure_s"] is None or r["first_sure_s"] >= r["first_difference_s"])
+                    for r in knots
+                ]
+            ),
+            1,
+        ),
+        "knot_unambiguous_within_bar_of_difference_pct": round(
+            100
+            * np.mean(
+                [
+                    r["lag_s"] is not None
+                    and r["first_difference_s"] is not None
+                    and 0 <= r["unambiguous_at_s"] - r["first_difference_s"] <= LAG_BAR_S
                     for r in knots
                 ]
             ),

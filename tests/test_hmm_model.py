@@ -82,7 +82,8 @@ def test_decoded_holds_are_the_library_holds_of_their_gripper_states(learned):
     demo = demonstration(SAMPLES / "handover_back_seed0001.mcap")
     spans = recognize(model, demo).primitives
     t = np.asarray(demo.t)
-    cuts = np.searchsorted(t, piece_cuts(demo))
+    cut_s = piece_cuts(demo)
+    cuts = np.searchsorted(t, cut_s)
     still_pieces = 0
     for arm in demo.arms:
         mine = [s for s in spans if s.arm == arm]
@@ -92,14 +93,23 @@ def test_decoded_holds_are_the_library_holds_of_their_gripper_states(learned):
             i0, i1 = np.searchsorted(t, s.start_s), min(np.searchsorted(t, s.end_s), len(t) - 1)
             if s.name in holds:
                 assert hold_state(t, demo.arms[arm], closed, int(i0), int(i1)) == holds[s.name]
-        for i0, i1 in zip(cuts[:-1], cuts[1:]):  # every still piece is decoded as its hold
+        last = max(x.end_s for x in mine)  # the observations may stop before the samples
+        moving = []  # (t0, t1) s of the pieces that are not holds
+        for k, (i0, i1) in enumerate(zip(cuts[:-1], cuts[1:])):
+            t0, t1 = cut_s[k], min(cut_s[k + 1], last)
             state = hold_state(t, demo.arms[arm], closed, int(i0), int(min(i1, len(t) - 1)))
             if state is None or state not in holds.values():
+                moving.append((t0, t1))
                 continue
-            still_pieces += 1
-            mid = 0.5 * (t[i0] + t[min(i1, len(t) - 1)])
-            covering = [s for s in mine if s.start_s <= mid <= s.end_s]
-            assert len(covering) == 1 and holds.get(covering[0].name) == state, (arm, mid)
+            still_pieces += 1  # every still piece is decoded whole as its hold
+            inside = [s for s in mine if s.end_s > t0 + 1e-9 and s.start_s < t1 - 1e-9]
+            assert len(inside) == 1, (arm, t0, [(s.name, s.start_s, s.end_s) for s in inside])
+            s = inside[0]
+            assert holds.get(s.name) == state, (arm, t0, s)
+            assert s.start_s <= t0 + 1e-9 and s.end_s >= t1 - 1e-9, (arm, t0, t1, s)
+        for s in mine:  # and a hold is decoded in no moving piece
+            if s.name in holds:
+                assert not any(s.end_s > a + 1e-9 and s.start_s < b - 1e-9 for a, b in moving), s
     assert still_pieces >= 10
 
 

@@ -3,15 +3,16 @@
 - Primitives: per arm, Viterbi over the pooled composite (every character joined by the
   primitive transition model of all skills), finished recordings weighted by the end
   probabilities; the runs of the path are the primitives with their boundaries. Hold rule:
-  each run (rest included) is cut where the library cuts the demonstration into pieces
-  (`learning.library.piece_cuts`: pauses and gripper events); a part that is still
+  the demonstration is cut where the library cuts it into pieces
+  (`learning.library.piece_cuts`: pauses and gripper events); a piece that is still
   (`learning.library.is_still`: the tip within 3 mm, the tool turning under 10 degrees) is the
-  hold primitive of its gripper states
-  (`HierarchicalModel.hold_symbols`), as the library defines a hold, and the other parts keep
-  the run's primitive. A hold is stillness and a gripper state, not a shape: the per-sample
-  features see a hold and a slow creep of a few millimetres alike, and a run often reaches
-  into the hold beside it (before the rule, most decoding errors on the scripted
-  demonstrations were holds).
+  hold primitive of its gripper states and load (`HierarchicalModel.hold_symbols`), as the
+  library defines a hold. Viterbi keeps hold characters to the still pieces and motion
+  characters to the others (`OFF_PIECE_LOG_PENALTY`), each still piece is named whole as its
+  hold, and the runs elsewhere keep their primitives. A hold is stillness and a gripper state,
+  not a shape: the per-sample features see a hold and a slow creep of a few millimetres alike,
+  and a run often reaches into the hold beside it (before the rule, most decoding errors on
+  the scripted demonstrations were holds).
 - Skills: the streaming recognizer (`learning/hmm/streaming.py`) runs over the observations;
   the ranking is its skill posterior at the end (the dictionary's match of the whole
   recognized sequence with the skill filters' likelihoods, end probabilities included). Beside
@@ -38,6 +39,11 @@ from learning.library import closed_jaws, hold_state, piece_cuts
 
 if TYPE_CHECKING:
     from learning.library import Demonstration
+
+# Log-likelihood cost per observation of a state off its kind of piece (a hold character in a
+# moving piece, a motion character in a still one): large against the 5-50 nats that the
+# states of one observation differ by, finite so that a path always exists.
+OFF_PIECE_LOG_PENALTY = 1e3
 
 
 @dataclass(frozen=True)
@@ -87,9 +93,14 @@ class Recognition:
 
 
 def decode_runs(
-    model: HierarchicalModel, demo: Demonstration
+    model: HierarchicalModel, demo: Demonstration, pieces: StillPieces | None = None
 ) -> dict[str, tuple[np.ndarray, list[Run]]]:
-    """Arm -> (observation times (T,) s, runs of the Viterbi path over the pooled composite)."""
+    """Arm -> (observation times (T,) s, runs of the Viterbi path over the pooled composite).
+
+    The path keeps to the library's pieces (`StillPieces`): inside a still piece only rest
+    and the hold characters, elsewhere only rest and the motion characters (each other state
+    costs `OFF_PIECE_LOG_PENALTY` per observation, so a path always exists)."""
+    pieces = pieces or StillPieces(model, demo)
     out = {}
     for arm in model.arms:
         a = demo.arms[arm]
@@ -98,6 +109,12 @@ def decode_runs(
             continue
         c = model.composite(None, arm)
         log_b = model.table.log_densities(o.x)[:, c.rows]
+        if model.holds:
+            in_hold = pieces.inside(arm, o.t)
+            is_hold = np.isin(c.symbols, list(model.holds))
+            is_motion = ~is_hold & (c.symbols != REST)
+            log_b[np.ix_(~in_hold, is_hold)] -= OFF_PIECE_LOG_PENALTY
+            log_b[np.ix_(in_hold, is_motion)] -= OFF_PIECE_LOG_PENALTY
         out[arm] = (o.t, runs_of(c, viterbi(c, log_b)))
     return out
 
@@ -121,23 +138,53 @@ class HoldReader:
         return None if state is None else self.symbols.get(state)
 
 
+class StillPieces:
+    """The library's pieces of one demonstration (`learning.library.piece_cuts`) that are
+    holds, per arm, with their hold primitives (`HoldReader`)."""
+
+    def __init__(self, model: HierarchicalModel, demo: Demonstration) -> None:
+        self.holds = HoldReader(model, demo)
+        self.cuts = piece_cuts(demo) if self.holds.symbols else np.zeros(0)
+        pairs = list(zip(self.cuts[:-1], self.cuts[1:], strict=True))
+        self.spans = {
+            arm: [
+                (float(c0), float(c1), h) for c0, c1 in pairs if (h := self.holds.hold(arm, c0, c1))
+            ]
+            for arm in demo.arms
+        }
+
+    def hold_over(self, arm: str, t0: float, t1: float) -> str | None:
+        """The hold primitive of the still piece holding t0..t1 s of `arm`, or None."""
+        return next((h for c0, c1, h in self.spans[arm] if c0 <= t0 and t1 <= c1), None)
+
+    def inside(self, arm: str, t: np.ndarray) -> np.ndarray:
+        """(len(t),) True at the times (s) inside a still piece of `arm`."""
+        out = np.zeros(len(t), dtype=bool)
+        for c0, c1, _ in self.spans[arm]:
+            out |= (t > c0) & (t <= c1)
+        return out
+
+
 def _spans(
-    model: HierarchicalModel, demo: Demonstration, decoded: dict[str, tuple[np.ndarray, list[Run]]]
+    model: HierarchicalModel,
+    demo: Demonstration,
+    decoded: dict[str, tuple[np.ndarray, list[Run]]],
+    pieces: StillPieces,
 ) -> list[PrimitiveSpan]:
     """The decoded runs as spans, after the hold rule (module docstring)."""
     spans: list[PrimitiveSpan] = []
     last_run = (-1, "")  # (run index, arm) of the last span
-    holds = HoldReader(model, demo)
-    cuts = piece_cuts(demo) if holds.symbols else np.zeros(0)
+    cuts = pieces.cuts
     for arm, (t, runs) in decoded.items():
         for k, r in enumerate(runs):
             t0 = float(demo.t[0] if r.start == 0 else t[r.start - 1])
             t1 = float(t[r.end - 1])
             edges = [t0, *cuts[(cuts > t0) & (cuts < t1)].tolist(), t1]
             for p0, p1 in zip(edges[:-1], edges[1:], strict=True):
-                name = holds.hold(arm, p0, p1) or r.symbol
-                if name == REST:
-                    continue
+                hold = pieces.hold_over(arm, p0, p1)
+                name = hold or r.symbol
+                if name == REST or (hold is None and name in model.holds):
+                    continue  # a hold only where the library's piece is still
                 last = spans[-1] if spans else None
                 joins = (
                     last is not None
@@ -156,7 +203,8 @@ def _spans(
 def decode_primitives(model: HierarchicalModel, demo: Demonstration) -> list[PrimitiveSpan]:
     """Viterbi decoding of both arms into primitive spans with the hold rule, ordered by
     start."""
-    return _spans(model, demo, decode_runs(model, demo))
+    pieces = StillPieces(model, demo)
+    return _spans(model, demo, decode_runs(model, demo, pieces), pieces)
 
 
 def word_scores(model: HierarchicalModel, runs: dict[str, list[Run]]) -> dict[str, float]:
@@ -199,14 +247,15 @@ def recognize(
     rec.finish()
     final = rec.skill_posterior(finished=True)
     words = rec.word_posterior(finished=True)
-    decoded = decode_runs(model, demo)
+    pieces = StillPieces(model, demo)
+    decoded = decode_runs(model, demo, pieces)
     t = obs[rec.arms[0]].t[:n]
     best = names.index(next(iter(final)))
     trace_final = trace.copy()
     if n:
         trace_final[-1] = [final[k] for k in names]
     return Recognition(
-        primitives=_spans(model, demo, decoded),
+        primitives=_spans(model, demo, decoded, pieces),
         skills=list(final.items()),
         unambiguous_at_s=unambiguous_time(t, trace_final, best),
         t=t,

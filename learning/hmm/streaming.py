@@ -14,8 +14,15 @@ dictionary's `PrefixMatcher`; the skill posterior (`skill_posterior`) combines i
 distances with the entry models' likelihoods. The skill filters (first-order word models) give
 `word_posterior`: P(k | o) proportional to exp(w sum over arms of
 log P(o_arm | k)), uniform prior, `finished=True` adding each composite's end probabilities.
-w is `EVIDENCE_WEIGHT`, 1 (the textbook posterior; 0.1, for observations 20 ms apart being far
-from independent, was tried while the filters ranked the skills and did worse).
+w is `EVIDENCE_WEIGHT`, which also weighs the entry models' log-likelihoods in
+`skill_posterior`. It is 0.5: observations are 20 ms apart, and their features are low-passed
+over 40 ms and windowed over 8 chain-code steps, so neighbours are far from independent and the
+textbook posterior (w = 1) is overconfident. On identical twin prefixes of knot1 and knot2
+(bench/recognition.py, the same models) w = 1 let transients of 2-3 nats make the posterior
+sure before the twins differ in 3 of 8 held-out knots (final corpus) and 1 of 8 (before
+corpus); w = 0.5 in 1 and 0 of 8. Skill first and the lag after the first difference stayed
+the same. w = 0.3 gave the same figures as 0.5 on the final corpus. w = 0.1 was tried while
+the first-order filters ranked the skills, and did worse.
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ from learning.hmm.forward import ForwardFilter, logsumexp
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.words import REST
 
-EVIDENCE_WEIGHT = 1.0  # weight of the log-likelihoods in `word_posterior`
+EVIDENCE_WEIGHT = 0.5  # weight of the log-likelihoods in the posteriors (module docstring)
 # Weight of the skill filters' log-likelihood beside the dictionary's edit distance in
 # `skill_posterior`, chosen on validation demonstrations (trained on seeds 0-5 of every task,
 # validated on seeds 6-7): 0 -> 5 of 8 first, 0.001-0.1 -> 6 of 8, 1 -> 8 of 8.
