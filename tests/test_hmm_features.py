@@ -69,3 +69,26 @@ def test_still_arm_has_floor_speed_and_no_turns():
     assert np.all(x[:, FEATURE_NAMES.index("chain_turns")] == 0.0)
     np.testing.assert_allclose(x[:, FEATURE_NAMES.index("log_angular_speed")], np.log(0.05))
     assert np.all(np.isfinite(standardize(x)))
+
+
+def test_tool_tilt_is_the_angle_from_straight_down_whatever_the_heading():
+    n = 1000
+    beta = np.linspace(0.0, 1.2, n)  # rad from straight down
+    gamma = np.linspace(0.0, 7.0, n)  # heading about the vertical, rad
+    down = np.pi - beta  # about x: pi turns the tool axis straight down
+    qx = np.column_stack([np.cos(down / 2), np.sin(down / 2), np.zeros(n), np.zeros(n)])
+    qz = np.column_stack([np.cos(gamma / 2), np.zeros(n), np.zeros(n), np.sin(gamma / 2)])
+    w1, v1 = qz[:, :1], qz[:, 1:]  # q = qz * qx (Hamilton product)
+    w2, v2 = qx[:, :1], qx[:, 1:]
+    quat = np.column_stack(
+        [w1 * w2 - np.sum(v1 * v2, 1, keepdims=True), w1 * v2 + w2 * v1 + np.cross(v1, v2)]
+    )
+    quat *= 3.0  # any norm
+    col = FEATURE_NAMES.index("tool_tilt_rad")
+    zeros = np.zeros((n, 3))
+    x = sample_features(zeros, quat, zeros, np.zeros(n))
+    np.testing.assert_allclose(x[:, col], beta, atol=1e-6)
+    f = CausalFeatures()
+    stream = [o for k in range(n) if (o := f.push(zeros[k], quat[k], zeros[k], 0.0)) is not None]
+    blocks = standardize(x[: len(stream) * OBS_STEP].reshape(len(stream), OBS_STEP, -1).mean(1))
+    np.testing.assert_allclose(np.array(stream)[:, col], blocks[:, col], atol=1e-9)

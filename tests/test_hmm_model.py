@@ -188,6 +188,13 @@ def test_model_file_round_trip_loses_nothing(learned, tmp_path):
     np.savez(tmp_path / "newer.npz", **arrays)
     with pytest.raises(store.ModelFormatError, match="newer"):
         store.load(tmp_path / "newer.npz")
+    # a model fitted on other observation features (an older file names none) is refused
+    meta["version"] = store.VERSION
+    del meta["features"]
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(tmp_path / "older.npz", **arrays)
+    with pytest.raises(store.ModelFormatError, match="fitted on 10 observation features"):
+        store.load(tmp_path / "older.npz")
 
 
 def test_a_run_the_library_joined_is_one_character_in_the_word_sequence() -> None:

@@ -15,6 +15,8 @@ acceleration and jerk (backward differences):
 - `force_rate`: asinh(d|f|/dt / FORCE_RATE_SCALE), N/s;
 - `grip`: the low-passed jaw opening; `grip_rate`: asinh(its rate / GRIP_RATE_SCALE), 1/s;
 - `log_angular_speed`: log(omega + W0), omega the low-passed rotation rate of the tip, rad/s;
+- `tool_tilt_rad`: the angle between the tool axis (along the jaws) and straight down, rad, of
+  the sample itself (turning about the vertical leaves it, as the task frame's variation does);
 - `vertical_speed`: v_z, m/s (world frame: up and down are the same in every demonstration);
 - `chain_turns`: the fraction of direction changes among the last `CHAIN_MEMORY` steps of the
   position's 26-connected chain code on a lattice of `CHAIN_CELL_M` (the causal chain-code
@@ -58,12 +60,13 @@ FEATURE_NAMES = (
     "chain_turns",
     "grip_rate",
     "log_angular_speed",
+    "tool_tilt_rad",
 )
 N_FEATURES = len(FEATURE_NAMES)
 # Fixed standardization (typical centre and spread of each feature on the sample recordings):
 # fixed rather than refitted so that the character models stay valid as demonstrations arrive.
-FEATURE_CENTER = np.array([-4.5, 0.5, 2.4, 0.4, 0.0, 0.2, 0.0, 0.7, 0.0, -2.2])
-FEATURE_SCALE = np.array([1.0, 0.5, 1.6, 0.5, 0.3, 0.2, 0.01, 0.25, 0.5, 1.2])
+FEATURE_CENTER = np.array([-4.5, 0.5, 2.4, 0.4, 0.0, 0.2, 0.0, 0.7, 0.0, -2.2, 0.3])
+FEATURE_SCALE = np.array([1.0, 0.5, 1.6, 0.5, 0.3, 0.2, 0.01, 0.25, 0.5, 1.2, 0.5])
 
 
 def standardize(x: npt.ArrayLike) -> np.ndarray:
@@ -122,6 +125,14 @@ def rotation_angles(quat: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], 2.0 * np.arctan2(np.linalg.norm(vec, axis=1), dot)])
 
 
+def tool_tilt(quat: np.ndarray) -> np.ndarray:
+    """(N,) angle between the tool axis (the tip frame's z, along the jaws) and straight down,
+    rad, of orientations (N, 4) wxyz (any norm): 0 with the jaws pointing down."""
+    q = np.asarray(quat, dtype=np.float64)
+    zz = 1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2) / np.sum(q**2, axis=1)
+    return np.arccos(np.clip(-zz, -1.0, 1.0))
+
+
 def sample_features(
     pos: npt.ArrayLike,
     quat: npt.ArrayLike,
@@ -176,6 +187,7 @@ def sample_features(
             chain_turns(pf),
             np.arcsinh(grf / GRIP_RATE_SCALE),
             np.log(wf + W0),
+            tool_tilt(q),
         ]
     )
 
@@ -261,6 +273,8 @@ class CausalFeatures:
                     self._turn_value = sum(self._turns) / CHAIN_MEMORY
                 self._last_dir, self.vox = d, vox  # type: ignore[assignment]
         self.q = (qw, qx, qy, qz)
+        zz = 1.0 - 2.0 * (qx * qx + qy * qy) / (qw * qw + qx * qx + qy * qy + qz * qz)
+        self._tilt = math.acos(min(1.0, max(-1.0, -zz)))
         self.n += 1
         feats = self._features()
         s = self._sum
@@ -292,4 +306,5 @@ class CausalFeatures:
             self._turn_value,
             math.asinh(self.grf / GRIP_RATE_SCALE),
             math.log(self.wf + W0),
+            self._tilt,
         )

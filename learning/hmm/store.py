@@ -4,7 +4,9 @@ One numpy `.npz` archive: the array "meta" holds a JSON object {"format", "versi
 [{"name", "skill", "arms", "segments"}], "characters": [{"name", "exit_prob", "bic", "n_obs",
 "fitted_on"}], "rest": {...} or null, "sequences": {demo: {arm: [[symbol, start, end]]}},
 "log": [{"kind", "subject", "demo", "reason"}], "holds": {symbol: [closed_start, closed_end,
-loaded]} (absent in older files: no hold rule; without "loaded": slack)}; the arrays are the
+loaded]} (absent in older files: no hold rule; without "loaded": slack), "features": the
+observation features' names (`learning.hmm.features.FEATURE_NAMES`; absent in older files:
+the first `LEGACY_FEATURES`); a file fitted on other features is refused}; the arrays are the
 observations of every
 demonstration ("obs{i}_{arm}_t", "obs{i}_{arm}_x") and the parameters of every character
 ("char{j}_startprob", "_transmat", "_means", "_variances"; "rest_*" for the rest model). Word
@@ -26,13 +28,14 @@ import numpy as np
 
 from learning.hmm.character import CharacterHMM
 from learning.hmm.exceptions import ModelFormatError
-from learning.hmm.features import Observations
+from learning.hmm.features import FEATURE_NAMES, Observations
 from learning.hmm.model import DemoRecord, HierarchicalModel, ModelChange
 from learning.hmm.words import Run
 
 FORMAT = "skill-workcell-hierarchical-hmm"
 VERSION = 1
 PARAMS = ("startprob", "transmat", "means", "variances")
+LEGACY_FEATURES = 10  # files without "features" were fitted on the first 10 of FEATURE_NAMES
 
 
 def model_path(library: str | os.PathLike[str]) -> Path:
@@ -97,6 +100,7 @@ def save(model: HierarchicalModel, path: str | os.PathLike[str]) -> None:
         },
         "log": [vars(c) for c in model.log],
         "holds": {s: list(g) for s, g in model.holds.items()},
+        "features": list(FEATURE_NAMES),
     }
     arrays["meta"] = np.array(json.dumps(meta))
     p = Path(path)
@@ -135,6 +139,13 @@ def load(path: str | os.PathLike[str]) -> HierarchicalModel:
         raise ModelFormatError(
             f"{p}: model version {meta.get('version')!r} is newer than this code reads "
             f"({VERSION}); upgrade skill-workcell"
+        )
+    features = meta.get("features", list(FEATURE_NAMES[:LEGACY_FEATURES]))
+    if features != list(FEATURE_NAMES):
+        raise ModelFormatError(
+            f"{p}: the model was fitted on {len(features)} observation features "
+            f"({', '.join(map(str, features))}); this code computes {len(FEATURE_NAMES)} "
+            f"({', '.join(FEATURE_NAMES)}). Learn the recordings again into a new library"
         )
     try:
         m = HierarchicalModel()
