@@ -32,8 +32,9 @@ stripped). The scripted labels of the unstripped recordings are read here, for e
   reached the threshold at all (it may have left it again); "first sure within bar" counts the
   knot demos whose first_sure falls 0-`LAG_BAR_S` after the divergence (a weaker reading of
   the bar: right when they part, whatever comes later). "Not sure while identical" counts the
-  knot demos whose posterior did not reach the threshold before the first sample at which the
-  twins differ at all (the literal "stays ambiguous while they are the same": the 1 mm / 5
+  knot demos whose posterior did not reach the threshold for any skill (the right one or
+  another; until December 14 only the right one was checked) before the first sample at which
+  the twins differ at all (the literal "stays ambiguous while they are the same": the 1 mm / 5
   degree divergence comes 0.2-0.3 s later, and a recognizer sure in between has seen a real
   difference); beside it the share first sure 0-`LAG_BAR_S` after that first difference, and
   the share unambiguous (and staying so, for the right skill) 0-`LAG_BAR_S` after it.
@@ -223,6 +224,7 @@ def evaluate(
             div_kind = "wind"
         col = r.skill_names.index(labels["skill"])
         sure = np.flatnonzero(r.trace[:, col] >= UNAMBIGUOUS_P)
+        any_sure = np.flatnonzero(r.trace.max(axis=1) >= UNAMBIGUOUS_P)
         right_skill = r.skills[0][0] == labels["skill"]
         out.update(
             divergence_s=div,
@@ -230,6 +232,7 @@ def evaluate(
             first_difference_s=first_difference,
             wind_start_s=wind["start_s"],
             first_sure_s=float(r.t[sure[0]]) if len(sure) else None,
+            first_sure_any_s=float(r.t[any_sure[0]]) if len(any_sure) else None,
             lag_s=None
             if r.unambiguous_at_s is None or not right_skill
             else r.unambiguous_at_s - div,
@@ -302,7 +305,8 @@ def main() -> None:
                     f"  diverge {row['divergence_s']:.2f} s ({row['divergence_kind']}; wind "
                     f"from {row['wind_start_s']:.2f} s), unambiguous "
                     f"{fmt(row['unambiguous_at_s'])} s (lag {fmt(row['lag_s'])}), first sure "
-                    f"{fmt(row['first_sure_s'])} s, identical until "
+                    f"{fmt(row['first_sure_s'])} s (any skill {fmt(row['first_sure_any_s'])} s), "
+                    f"identical until "
                     f"{fmt(row['first_difference_s'])} s"
                 )
             print(
@@ -357,7 +361,10 @@ def main() -> None:
             * np.mean(
                 [
                     r["first_difference_s"] is not None
-                    and (r["first_sure_s"] is None or r["first_sure_s"] >= r["first_difference_s"])
+                    and (
+                        r["first_sure_any_s"] is None
+                        or r["first_sure_any_s"] >= r["first_difference_s"]
+                    )
                     for r in knots
                 ]
             ),

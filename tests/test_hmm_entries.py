@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from learning.hmm import entries
 from learning.hmm.character import CharacterHMM, as_hmmlearn
 from learning.hmm.composite import EmissionTable
 from learning.hmm.entries import build_entry_bank
@@ -109,3 +110,27 @@ def test_two_skills_alike_until_their_sequences_part_stay_ambiguous_until_then()
     gaps_arr = np.asarray(gaps)
     assert np.abs(gaps_arr[: 2 * length - 3]).max() < 0.05, gaps_arr[: 2 * length]
     assert gaps_arr[3 * length - 1] > 10.0, gaps_arr
+
+
+def test_an_entry_explains_a_retried_run_without_the_filler(monkeypatch):
+    chars, table = _model()
+    bank = build_entry_bank({"a": _runs(["p1", "p2", "p4"])}, {"a": "k"}, chars, table)
+    rng = np.random.default_rng(2)
+    once = _observations(["p1", "p2", "p4"], 12, rng)
+    retried = _observations(["p1", "p2", "p1", "p2", "p2", "p4"], 12, rng)  # a pair, then one
+
+    def score(x: np.ndarray) -> float:
+        f = ForwardFilter(bank.log_start, bank.trans)
+        for row in table.log_densities(x)[:, bank.rows]:
+            f.step(row)
+        assert f.log_alpha is not None
+        return float(bank.entry_log_likelihoods(f.log_alpha, finished=True)[0])
+
+    # per observation, the retried demonstration scores about as well as the one the entry
+    # was made from: its repeats cost a few nats each, not the broad filler's emissions
+    per_obs = score(retried) / len(retried)
+    assert per_obs > score(once) / len(once) - 0.25
+    # and far better than without repeats (the filler then explains the retries)
+    monkeypatch.setattr(entries, "REPEAT_P", 0.0)
+    bank = build_entry_bank({"a": _runs(["p1", "p2", "p4"])}, {"a": "k"}, chars, table)
+    assert score(retried) < per_obs * len(retried) - 20.0

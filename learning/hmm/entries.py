@@ -4,11 +4,12 @@ A dictionary entry is one kept demonstration's run sequence on one arm
 (`HierarchicalModel.sequences`). Its model is a left-to-right chain of units, one per run:
 the character of a primitive run (its fitted states and transitions), or one rest state for a
 rest run, staying with 1 - 1 / (the run's length in observations). A unit's exit goes to the
-next unit with probability 1 - `FILLER_P` - `SKIP_P`, to the unit after it with `SKIP_P` (a
-primitive this demonstration did and another does not), or to a filler state with `FILLER_P`
-(the broad rest model, for what another demonstration does in between), which leaves to the
-next unit. An opening filler may precede the first unit; a trailing filler, which never
-leaves, follows the last.
+next unit with probability 1 - `FILLER_P` - `SKIP_P` - `REPEAT_P`, to the unit after it with
+`SKIP_P` (a primitive this demonstration did and another does not), back to its own start or
+to the previous unit's with `REPEAT_P` / 2 each (a retried action, alone or with the one
+before it), or to a filler state with `FILLER_P` (the broad rest model, for what another
+demonstration does in between), which leaves to the next unit. An opening filler may precede
+the first unit; a trailing filler, which never leaves, follows the last.
 
 Unlike the first-order word models, an entry model remembers where in the sequence it is, so
 two skills whose demonstrations start with the same primitives explain that start with the
@@ -39,6 +40,14 @@ if TYPE_CHECKING:
 FILLER_P = 0.05  # probability of an unexplained stretch between two runs of an entry
 FILLER_MEAN_OBS = 25.0  # mean length of such a stretch, observations (0.5 s at 50 Hz)
 SKIP_P = 0.05  # probability of leaving out the next run of an entry
+# Probability of doing a run again (half: the same run, half: the one before it with it): an
+# operator retries what failed, and another demonstration retries more often. Without it a
+# demonstration with more retries than every entry of its skill was explained by the trailing
+# filler, hundreds of nats below an entry of another skill that happened to have as many
+# retries. 0.05 chosen on the final corpus (bench/recognition.py, the same model): 0.02, 0.05
+# and 0.1 gave the same figures; knots unambiguous within 1 s of the divergence 37.5 -> 50 %
+# on both corpora (knot1_seed0008, three tail-grasp retries, from 28.7 s to 4.98 s).
+REPEAT_P = 0.05
 
 
 @dataclass(frozen=True)
@@ -67,9 +76,7 @@ class EntryBank:
     def n_states(self) -> int:
         return len(self.rows)
 
-    def entry_log_likelihoods(
-        self, log_alpha: np.ndarray, *, finished: bool = False
-    ) -> np.ndarray:
+    def entry_log_likelihoods(self, log_alpha: np.ndarray, *, finished: bool = False) -> np.ndarray:
         """(E,) log P(o_1..o_t | entry) from the forward variables (S,) of the stacked model
         (with the end probabilities when `finished`)."""
         la = log_alpha + self.log_end if finished else log_alpha
@@ -129,14 +136,16 @@ def _entry_chain(
     ch.add(opening, units[0][0], 1.0 - filler_stay)
     for j, (_, last, leave) in enumerate(units):
         filler = ch.state(offsets[REST])
+        ch.add(last, units[j][0], leave * REPEAT_P / 2)
+        ch.add(last, units[max(j - 1, 0)][0], leave * REPEAT_P / 2)
         if j + 1 == len(units):  # the trailing filler: a finished recording may end here
-            ch.add(last, filler, leave)
+            ch.add(last, filler, leave * (1.0 - REPEAT_P))
             ch.add(filler, filler, 1.0)
             ch.final += [last, filler]
             break
         nxt = units[j + 1][0]
         skip = units[j + 2][0] if j + 2 < len(units) else nxt
-        ch.add(last, nxt, leave * (1.0 - FILLER_P - SKIP_P))
+        ch.add(last, nxt, leave * (1.0 - FILLER_P - SKIP_P - REPEAT_P))
         ch.add(last, skip, leave * SKIP_P)
         ch.add(last, filler, leave * FILLER_P)
         ch.add(filler, filler, filler_stay)
