@@ -113,9 +113,14 @@ def main() -> None:
         ref = models[key].score(x)
         worst_rel = max(worst_rel, abs(f.log_likelihood() - ref) / abs(ref))
     # The entry models (stacked in one sparse filter per arm): each entry against hmmlearn.
+    # hmmlearn has no per-observation emission penalty, so this check streams the samples
+    # again with the still penalty off (`StreamingRecognizer(still_penalty=0)`).
+    plain = StreamingRecognizer(model, still_penalty=0.0)
+    for s in samples:
+        plain.push(s)
     worst_entry = 0.0
-    for arm, bank in rec.banks.items():
-        f = rec.bank_filters[arm]
+    for arm, bank in plain.banks.items():
+        f = plain.bank_filters[arm]
         assert f.log_alpha is not None
         ours = bank.entry_log_likelihoods(f.log_alpha)
         x = obs[arm][: f.t]

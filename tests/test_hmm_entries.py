@@ -9,7 +9,9 @@ from learning.hmm import entries
 from learning.hmm.character import CharacterHMM, as_hmmlearn
 from learning.hmm.composite import EmissionTable
 from learning.hmm.entries import build_entry_bank
+from learning.hmm.features import OBS_STEP
 from learning.hmm.forward import ForwardFilter, logsumexp
+from learning.hmm.streaming import StillTracker, still_at_observations
 from learning.hmm.words import REST, Run
 
 MEANS = {"p1": (0.0, 0.0), "p2": (3.0, 0.0), "p3": (0.0, 3.0), "p4": (3.0, 3.0)}
@@ -134,3 +136,28 @@ def test_an_entry_explains_a_retried_run_without_the_filler(monkeypatch):
     monkeypatch.setattr(entries, "REPEAT_P", 0.0)
     bank = build_entry_bank({"a": _runs(["p1", "p2", "p4"])}, {"a": "k"}, chars, table)
     assert score(retried) < per_obs * len(retried) - 20.0
+
+
+def test_still_tracker_streams_what_the_batch_reads_and_means_still():
+    n = 1000  # samples, 2 s
+    t = np.arange(n) * 0.002
+    pos = np.zeros((n, 3))
+    pos[:, 0] = np.where(t < 1.0, 0.0, 0.02 * (t - 1.0))  # still, then 20 mm/s along x
+    pos += 2e-4 * np.random.default_rng(4).standard_normal((n, 3))  # tremor, well inside 3 mm
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    n_obs = n // OBS_STEP
+    batch = still_at_observations(pos, quat, n_obs)
+    tracker, stream = StillTracker(), []
+    for k in range(n):
+        tracker.push(pos[k], quat[k])
+        if (k + 1) % OBS_STEP == 0:
+            stream.append(tracker.still)
+    assert stream == batch.tolist()
+    t_obs = t[OBS_STEP - 1 :: OBS_STEP]
+    assert not batch[t_obs < 0.19].any()  # not yet a full window
+    assert batch[(t_obs > 0.2) & (t_obs < 1.0)].all()
+    assert not batch[t_obs > 1.2].any()  # 4 mm in the last 0.2 s
+    turned = quat.copy()  # a turn of 0.3 rad about z, in place, is not still either
+    turned[500:] = [np.cos(0.15), 0.0, 0.0, np.sin(0.15)]
+    turn_seen = still_at_observations(np.zeros((n, 3)), turned, n_obs)
+    assert not turn_seen[50:59].any() and turn_seen[59:].all()  # windows holding the turn

@@ -33,7 +33,12 @@ import numpy as np
 from learning.hmm.composite import runs_of, viterbi
 from learning.hmm.features import arm_observations
 from learning.hmm.model import HierarchicalModel
-from learning.hmm.streaming import EVIDENCE_WEIGHT, UNAMBIGUOUS_P, StreamingRecognizer
+from learning.hmm.streaming import (
+    EVIDENCE_WEIGHT,
+    UNAMBIGUOUS_P,
+    StreamingRecognizer,
+    still_at_observations,
+)
 from learning.hmm.words import REST, Run
 from learning.library import closed_jaws, hold_state, piece_cuts
 
@@ -240,8 +245,9 @@ def recognize(
     dens = {a: model.table.log_densities(obs[a].x[:n]) for a in rec.arms}
     names = rec.skills
     trace = np.zeros((n, len(names)))
+    still = {a: still_at_observations(demo.arms[a].pos, demo.arms[a].quat, n) for a in rec.arms}
     for i in range(n):
-        rec.step({a: d[i] for a, d in dens.items()})
+        rec.step({a: d[i] for a, d in dens.items()}, {a: bool(v[i]) for a, v in still.items()})
         post = rec.skill_posterior()
         trace[i] = [post[k] for k in names]
     rec.finish()

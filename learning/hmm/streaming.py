@@ -7,7 +7,8 @@ filter advances by one step (`learning/hmm/forward.py`):
 - one filter per (skill, arm) on the skill's composite: log P(o_1..o_t | skill, arm);
 - one filter per arm on the pooled composite: the primitive posterior P(primitive_t | o_1..o_t);
 - one filter per arm on the stacked entry models (`learning/hmm/entries.py`): log P(o_1..o_t |
-  entry, arm) for every dictionary entry.
+  entry, arm) for every dictionary entry, with the still penalty (`STILL_PENALTY`: a motion
+  character's states cost more while the arm holds still, a hold's while it moves).
 
 Primitives are recognized when their run on the pooled filter is over, and pushed to the
 dictionary's `PrefixMatcher`; the skill posterior (`skill_posterior`) combines its edit
@@ -27,6 +28,7 @@ the first-order filters ranked the skills, and did worse.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -34,16 +36,30 @@ import numpy as np
 import numpy.typing as npt
 
 from learning.hmm.dictionary import TAU, DictionaryQuery, PrefixMatcher
-from learning.hmm.features import CausalFeatures
+from learning.hmm.features import OBS_STEP, CausalFeatures
 from learning.hmm.forward import ForwardFilter, logsumexp
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.words import REST
+from learning.library import MAX_HOLD_TURN_RAD, MIN_EXTENT_M
+from learning.primitives import geodesic_angles
 
 EVIDENCE_WEIGHT = 0.5  # weight of the log-likelihoods in the posteriors (module docstring)
 # Weight of the skill filters' log-likelihood beside the dictionary's edit distance in
 # `skill_posterior`, chosen on validation demonstrations (trained on seeds 0-5 of every task,
 # validated on seeds 6-7): 0 -> 5 of 8 first, 0.001-0.1 -> 6 of 8, 1 -> 8 of 8.
 WORD_WEIGHT = 1.0
+# Log-likelihood cost per observation, in the entry models only, of a motion character's state
+# while the arm has held still (`StillTracker`) and of a hold character's while it has not: the
+# streaming analogue of the decoder's hold rule (learning/hmm/recognize.py), which has the
+# library's pieces and this recognizer has not. Without it an entry could skip ahead into a
+# motion's near-still states, which fit a hold far better than the hold character pooled over
+# hundreds of instances: the knot twins of seed 11 were sure of knot2 from 2.68 s on identical
+# data. Chosen on the final corpus (bench/recognition.py --load, the same model): 0 -> not
+# sure while identical 75 %; 2 -> 100 % (the corpus before: 100 % either way), the knot
+# figures otherwise the same or better; 5 and 20 lost knots unambiguous within 1 s (50 ->
+# 37.5 %).
+STILL_PENALTY = 2.0
+STILL_WINDOW = 100  # samples (0.2 s at 500 Hz) over which an arm must have held still
 UNAMBIGUOUS_P = 0.95  # the best skill's posterior at which the match is unambiguous
 MIN_TOKEN_OBS = 5  # observations a primitive must lead the pooled filter to count as recognized
 
@@ -58,12 +74,61 @@ class ArmSample:
     grip: float
 
 
+def _still(pos: np.ndarray, quat: np.ndarray) -> bool:
+    """Samples (K, 3) m and (K, 4) wxyz are still as a library hold is (`is_still`): the tip
+    within a `MIN_EXTENT_M` box, the tool turned less than `MAX_HOLD_TURN_RAD`."""
+    if float(np.linalg.norm(np.ptp(pos, axis=0))) >= MIN_EXTENT_M:
+        return False
+    q = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    return bool(geodesic_angles(q, np.broadcast_to(q[0], q.shape)).max() < MAX_HOLD_TURN_RAD)
+
+
+class StillTracker:
+    """Whether one arm has held still over its last `STILL_WINDOW` samples, one sample at a
+    time (False until it has that many)."""
+
+    def __init__(self) -> None:
+        self._pos: deque[np.ndarray] = deque(maxlen=STILL_WINDOW)
+        self._quat: deque[np.ndarray] = deque(maxlen=STILL_WINDOW)
+
+    def push(self, pos: npt.ArrayLike, quat: npt.ArrayLike) -> None:
+        self._pos.append(np.asarray(pos, dtype=np.float64).reshape(3))
+        self._quat.append(np.asarray(quat, dtype=np.float64).reshape(4))
+
+    @property
+    def still(self) -> bool:
+        if len(self._pos) < STILL_WINDOW:
+            return False
+        return _still(np.array(self._pos), np.array(self._quat))
+
+
+def still_at_observations(pos: npt.ArrayLike, quat: npt.ArrayLike, n_obs: int) -> np.ndarray:
+    """(n_obs,) `StillTracker.still` at the last sample of each observation (samples (N, 3) m
+    and (N, 4) wxyz; an observation is `OBS_STEP` samples), as the streaming recognizer sees
+    it."""
+    p = np.asarray(pos, dtype=np.float64)
+    q = np.asarray(quat, dtype=np.float64)
+    out = np.zeros(n_obs, dtype=bool)
+    for i in range(n_obs):
+        j = (i + 1) * OBS_STEP  # one past the observation's last sample
+        if j >= STILL_WINDOW:
+            out[i] = _still(p[j - STILL_WINDOW : j], q[j - STILL_WINDOW : j])
+    return out
+
+
 class StreamingRecognizer:
     """Skill and primitive posteriors updated per sample (module docstring)."""
 
-    def __init__(self, model: HierarchicalModel, *, evidence_weight: float = EVIDENCE_WEIGHT):
+    def __init__(
+        self,
+        model: HierarchicalModel,
+        *,
+        evidence_weight: float = EVIDENCE_WEIGHT,
+        still_penalty: float = STILL_PENALTY,
+    ):
         self.model = model
         self.weight = evidence_weight
+        self.still_penalty = still_penalty
         self.table = model.table
         self.skills = model.skills
         self.arms = model.arms
@@ -100,26 +165,50 @@ class StreamingRecognizer:
         self.recognized: list[str] = []  # arm-tagged primitive symbols, in order
         self.matcher = PrefixMatcher(model.entries())
         self.t_obs = 0
+        self.trackers = {a: StillTracker() for a in self.arms}
+        # per entry-bank state: 1 for a hold character's, 1 for a motion character's (rest 0)
+        row_symbol = np.full(len(self.table.means), REST, dtype=object)
+        for sym, off in self.table.offsets.items():
+            if sym in model.characters:
+                row_symbol[off : off + model.characters[sym].n_states] = sym
+        self._bank_hold: dict[str, np.ndarray] = {}
+        self._bank_motion: dict[str, np.ndarray] = {}
+        for a, b in self.banks.items():
+            syms = row_symbol[b.rows]
+            hold = np.isin(syms, list(model.holds))
+            self._bank_hold[a] = hold.astype(np.float64)
+            self._bank_motion[a] = (~hold & (syms != REST) & bool(model.holds)).astype(np.float64)
 
     def push(self, samples: Mapping[str, ArmSample]) -> bool:
         """Take one sample per arm; True when it completed an observation."""
         obs = {}
         for arm in self.arms:
             s = samples[arm]
+            self.trackers[arm].push(s.pos, s.quat)
             o = self.features[arm].push(s.pos, s.quat, s.force, s.grip)
             if o is not None:
                 obs[arm] = o
         if not obs:
             return False
-        self.step({a: self.table.log_densities(x) for a, x in obs.items()})
+        self.step(
+            {a: self.table.log_densities(x) for a, x in obs.items()},
+            {a: self.trackers[a].still for a in obs},
+        )
         return True
 
-    def step(self, log_b: Mapping[str, np.ndarray]) -> None:
-        """Advance every filter by one observation given the table's log densities per arm."""
+    def step(
+        self, log_b: Mapping[str, np.ndarray], still: Mapping[str, bool] | None = None
+    ) -> None:
+        """Advance every filter by one observation given the table's log densities per arm and
+        whether each arm has held still (`StillTracker`; None: not known, no penalty)."""
         for (_, arm), f in self.filters.items():
             f.step(log_b[arm][self.composites[(_, arm)].rows])
         for arm, f in self.bank_filters.items():
-            f.step(log_b[arm][self.banks[arm].rows])
+            b = log_b[arm][self.banks[arm].rows]
+            if still is not None and self.still_penalty:
+                off = self._bank_motion[arm] if still[arm] else self._bank_hold[arm]
+                b = b - self.still_penalty * off
+            f.step(b)
         for arm, f in self.pooled_filters.items():
             f.step(log_b[arm][self.pooled[arm].rows])
             self._track(arm, f)
