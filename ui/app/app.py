@@ -13,6 +13,7 @@ import threading
 import time
 from collections import deque
 from concurrent.futures import Future
+from concurrent.futures import TimeoutError as FutureTimeout
 from pathlib import Path
 from typing import Any, Literal
 
@@ -77,6 +78,10 @@ class WorkcellApp:
         self._last_notice: dict[tuple[str, str], float] = {}
         self._edge: dict[str, bool] = dict.fromkeys(ARMS, False)
         self._stop = threading.Event()
+        # the recorder state the pages' Record/Stop buttons were last set for (the drawing
+        # thread sets them again when the recorder's state differs, e.g. after a command the
+        # physics thread ran later than its page waited for)
+        self._shown_recording: bool | None = None
         self._draw_thread = threading.Thread(target=self._stream, name="draw", daemon=True)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -142,6 +147,7 @@ class WorkcellApp:
     def _refresh_roles(self) -> None:
         holder = self.seat.holder
         recording = self.loop.recorder.active
+        self._shown_recording = recording
         for cid, controls in list(self.controls.items()):
             controls.show_role(operating=cid == holder, holder=holder, recording=recording)
 
@@ -182,6 +188,13 @@ class WorkcellApp:
             return future.result(timeout=COMMAND_TIMEOUT_S)
         except CommandRefused as err:
             self._notify(client_id, "Refused", str(err), color="red")
+            return None
+        except FutureTimeout:
+            # the command stays queued and runs when the physics thread gets to it; the
+            # buttons follow the recorder's state then (`_stream`)
+            self._notify(
+                client_id, "Busy", f"the simulation did not answer within {COMMAND_TIMEOUT_S} s"
+            )
             return None
 
     def take_control(self, client_id: int) -> None:
@@ -264,6 +277,8 @@ class WorkcellApp:
             self._report_problems(frame)
             if now >= next_panel:
                 next_panel = now + 1.0 / PANEL_HZ
+                if self.loop.recorder.active != self._shown_recording:
+                    self._refresh_roles()
                 holder = self.seat.holder
                 self.panels.show(frame, "nobody" if holder is None else f"page {holder}")
 
