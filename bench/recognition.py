@@ -146,6 +146,16 @@ def phase_map(model: HierarchicalModel, train: list[Path]) -> dict[str, str]:
     return {k: max(v, key=lambda n: v[n]) for k, v in overlap.items()}
 
 
+def share_pct(flags: list[bool]) -> float:
+    """Percentage of the flags that are True, one decimal."""
+    return round(100 * float(np.mean(flags)), 1)
+
+
+def within_bar(t: float | None, reference: float | None) -> bool:
+    """t (s) falls 0-`LAG_BAR_S` after reference (s); False when either is unknown."""
+    return t is not None and reference is not None and 0 <= t - reference <= LAG_BAR_S
+
+
 def evaluate(
     lib: Library,
     model: HierarchicalModel,
@@ -337,62 +347,33 @@ def main() -> None:
         "primitive_accuracy_phases_pct": round(
             100 * sum(r["phase_hits"] for r in rows) / sum(r["phase_total"] for r in rows), 1
         ),
-        "skill_first_pct": round(100 * np.mean([r["best"] == r["task"] for r in rows]), 1),
-        "knot_unambiguous_not_before_pct": round(
-            100 * np.mean([r["lag_s"] is not None and r["lag_s"] >= 0 for r in knots]), 1
+        "skill_first_pct": share_pct([r["best"] == r["task"] for r in rows]),
+        "knot_unambiguous_not_before_pct": share_pct(
+            [r["lag_s"] is not None and r["lag_s"] >= 0 for r in knots]
         ),
-        "knot_unambiguous_within_bar_pct": round(
-            100 * np.mean([r["lag_s"] is not None and 0 <= r["lag_s"] <= LAG_BAR_S for r in knots]),
-            1,
+        "knot_unambiguous_within_bar_pct": share_pct([within_bar(r["lag_s"], 0.0) for r in knots]),
+        "knot_first_sure_within_bar_pct": share_pct(
+            [within_bar(r["first_sure_s"], r["divergence_s"]) for r in knots]
         ),
-        "knot_first_sure_within_bar_pct": round(
-            100
-            * np.mean(
-                [
-                    r["first_sure_s"] is not None
-                    and 0 <= r["first_sure_s"] - r["divergence_s"] <= LAG_BAR_S
-                    for r in knots
-                ]
-            ),
-            1,
+        "knot_not_sure_while_identical_pct": share_pct(
+            [
+                r["first_difference_s"] is not None
+                and (
+                    r["first_sure_any_s"] is None
+                    or r["first_sure_any_s"] >= r["first_difference_s"]
+                )
+                for r in knots
+            ]
         ),
-        "knot_not_sure_while_identical_pct": round(
-            100
-            * np.mean(
-                [
-                    r["first_difference_s"] is not None
-                    and (
-                        r["first_sure_any_s"] is None
-                        or r["first_sure_any_s"] >= r["first_difference_s"]
-                    )
-                    for r in knots
-                ]
-            ),
-            1,
+        "knot_unambiguous_within_bar_of_difference_pct": share_pct(
+            [
+                r["lag_s"] is not None
+                and within_bar(r["unambiguous_at_s"], r["first_difference_s"])
+                for r in knots
+            ]
         ),
-        "knot_unambiguous_within_bar_of_difference_pct": round(
-            100
-            * np.mean(
-                [
-                    r["lag_s"] is not None
-                    and r["first_difference_s"] is not None
-                    and 0 <= r["unambiguous_at_s"] - r["first_difference_s"] <= LAG_BAR_S
-                    for r in knots
-                ]
-            ),
-            1,
-        ),
-        "knot_first_sure_within_bar_of_difference_pct": round(
-            100
-            * np.mean(
-                [
-                    r["first_sure_s"] is not None
-                    and r["first_difference_s"] is not None
-                    and 0 <= r["first_sure_s"] - r["first_difference_s"] <= LAG_BAR_S
-                    for r in knots
-                ]
-            ),
-            1,
+        "knot_first_sure_within_bar_of_difference_pct": share_pct(
+            [within_bar(r["first_sure_s"], r["first_difference_s"]) for r in knots]
         ),
         "knot_lag_median_s": round(float(np.median(lags)), 2) if lags else None,
         "knot_never_unambiguous": sum(r["lag_s"] is None for r in knots),

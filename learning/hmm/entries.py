@@ -57,6 +57,7 @@ class EntryBank:
     Attributes:
         demos: (E,) the demonstration of each entry.
         skills: (E,) its skill.
+        symbols: (S,) each state's primitive symbol or `REST` (fillers included).
         rows: (S,) each state's row of the emission table.
         bounds: (E + 1,) entry e's states are bounds[e]:bounds[e + 1].
         log_start: (S,) log start probabilities (each entry's sum to 1).
@@ -66,6 +67,7 @@ class EntryBank:
 
     demos: tuple[str, ...]
     skills: tuple[str, ...]
+    symbols: np.ndarray
     rows: np.ndarray
     bounds: np.ndarray
     log_start: np.ndarray
@@ -93,10 +95,12 @@ class _Chain:
 
     def __init__(self) -> None:
         self.rows: list[int] = []
+        self.symbols: list[str] = []
         self.trans: dict[tuple[int, int], float] = {}
         self.final: list[int] = []
 
-    def state(self, row: int) -> int:
+    def state(self, symbol: str, row: int) -> int:
+        self.symbols.append(symbol)
         self.rows.append(row)
         return len(self.rows) - 1
 
@@ -116,7 +120,7 @@ def _entry_chain(
     units: list[tuple[int, int, float]] = []  # (first state, last state, exit probability)
     for r in runs:
         if r.symbol == REST:
-            s = ch.state(offsets[REST])
+            s = ch.state(REST, offsets[REST])
             leave = 1.0 / max(r.length, 1)
             ch.add(s, s, 1.0 - leave)
             units.append((s, s, leave))
@@ -124,18 +128,18 @@ def _entry_chain(
         c = characters[r.symbol]
         first = len(ch.rows)
         for k in range(c.n_states):
-            ch.state(offsets[r.symbol] + k)
+            ch.state(r.symbol, offsets[r.symbol] + k)
         for i in range(c.n_states - 1):
             for j in range(c.n_states):
                 ch.add(first + i, first + j, float(c.transmat[i, j]))
         last = first + c.n_states - 1
         ch.add(last, last, 1.0 - c.exit_prob)
         units.append((first, last, c.exit_prob))
-    opening = ch.state(offsets[REST])
+    opening = ch.state(REST, offsets[REST])
     ch.add(opening, opening, filler_stay)
     ch.add(opening, units[0][0], 1.0 - filler_stay)
     for j, (_, last, leave) in enumerate(units):
-        filler = ch.state(offsets[REST])
+        filler = ch.state(REST, offsets[REST])
         ch.add(last, units[j][0], leave * REPEAT_P / 2)
         ch.add(last, units[max(j - 1, 0)][0], leave * REPEAT_P / 2)
         if j + 1 == len(units):  # the trailing filler: a finished recording may end here
@@ -175,6 +179,7 @@ def build_entry_bank(
     """
     filler_stay = 1.0 - 1.0 / max(filler_length, 1.0)
     rows: list[int] = []
+    symbols: list[str] = []
     r_idx: list[int] = []
     c_idx: list[int] = []
     vals: list[float] = []
@@ -198,6 +203,7 @@ def build_entry_bank(
         ch, opening, first = _entry_chain(merged, characters, table.offsets, filler_stay)
         base = len(rows)
         rows += ch.rows
+        symbols += ch.symbols
         for (i, j), p in ch.trans.items():
             r_idx.append(base + i)
             c_idx.append(base + j)
@@ -219,6 +225,7 @@ def build_entry_bank(
     return EntryBank(
         demos=tuple(demos),
         skills=tuple(skills[d] for d in demos),
+        symbols=np.asarray(symbols, dtype=object),
         rows=np.asarray(rows),
         bounds=np.asarray(bounds),
         log_start=log_start,

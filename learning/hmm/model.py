@@ -246,6 +246,15 @@ class HierarchicalModel:
         self._cache.clear()
         return kinds
 
+    def state_kinds(self, symbols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(S,) bool each, for the states of a composite or entry bank (their `symbols`): the
+        hold characters' states and the motion characters' (rest is neither). Without holds
+        (an older model file) both are all False: nothing is told apart."""
+        if not self.holds:
+            return np.zeros(len(symbols), bool), np.zeros(len(symbols), bool)
+        hold = np.isin(symbols, list(self.holds))
+        return hold, ~hold & (symbols != REST)
+
     def hold_symbols(self) -> dict[tuple[bool, bool, bool], str]:
         """Gripper states (closed at start, at end) and load -> the hold primitive for them: of the
         holds with these states, the one with most runs in the kept demonstrations."""

@@ -114,12 +114,10 @@ def decode_runs(
             continue
         c = model.composite(None, arm)
         log_b = model.table.log_densities(o.x)[:, c.rows]
-        if model.holds:
-            in_hold = pieces.inside(arm, o.t)
-            is_hold = np.isin(c.symbols, list(model.holds))
-            is_motion = ~is_hold & (c.symbols != REST)
-            log_b[np.ix_(~in_hold, is_hold)] -= OFF_PIECE_LOG_PENALTY
-            log_b[np.ix_(in_hold, is_motion)] -= OFF_PIECE_LOG_PENALTY
+        in_hold = pieces.inside(arm, o.t)
+        is_hold, is_motion = model.state_kinds(c.symbols)
+        log_b[np.ix_(~in_hold, is_hold)] -= OFF_PIECE_LOG_PENALTY
+        log_b[np.ix_(in_hold, is_motion)] -= OFF_PIECE_LOG_PENALTY
         out[arm] = (o.t, runs_of(c, viterbi(c, log_b)))
     return out
 

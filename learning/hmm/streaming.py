@@ -28,7 +28,6 @@ the first-order filters ranked the skills, and did worse.
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -85,21 +84,26 @@ def _still(pos: np.ndarray, quat: np.ndarray) -> bool:
 
 class StillTracker:
     """Whether one arm has held still over its last `STILL_WINDOW` samples, one sample at a
-    time (False until it has that many)."""
+    time (False until it has that many). The samples go into a ring buffer: nothing is
+    allocated per sample, and the box needs no order, the turn only the oldest sample first."""
 
     def __init__(self) -> None:
-        self._pos: deque[np.ndarray] = deque(maxlen=STILL_WINDOW)
-        self._quat: deque[np.ndarray] = deque(maxlen=STILL_WINDOW)
+        self._pos = np.zeros((STILL_WINDOW, 3))
+        self._quat = np.zeros((STILL_WINDOW, 4))
+        self._n = 0
 
     def push(self, pos: npt.ArrayLike, quat: npt.ArrayLike) -> None:
-        self._pos.append(np.asarray(pos, dtype=np.float64).reshape(3))
-        self._quat.append(np.asarray(quat, dtype=np.float64).reshape(4))
+        k = self._n % STILL_WINDOW
+        self._pos[k] = pos
+        self._quat[k] = quat
+        self._n += 1
 
     @property
     def still(self) -> bool:
-        if len(self._pos) < STILL_WINDOW:
+        if self._n < STILL_WINDOW:
             return False
-        return _still(np.array(self._pos), np.array(self._quat))
+        oldest = self._n % STILL_WINDOW
+        return _still(self._pos, np.roll(self._quat, -oldest, axis=0))
 
 
 def still_at_observations(pos: npt.ArrayLike, quat: npt.ArrayLike, n_obs: int) -> np.ndarray:
@@ -166,18 +170,11 @@ class StreamingRecognizer:
         self.matcher = PrefixMatcher(model.entries())
         self.t_obs = 0
         self.trackers = {a: StillTracker() for a in self.arms}
-        # per entry-bank state: 1 for a hold character's, 1 for a motion character's (rest 0)
-        row_symbol = np.full(len(self.table.means), REST, dtype=object)
-        for sym, off in self.table.offsets.items():
-            if sym in model.characters:
-                row_symbol[off : off + model.characters[sym].n_states] = sym
-        self._bank_hold: dict[str, np.ndarray] = {}
-        self._bank_motion: dict[str, np.ndarray] = {}
-        for a, b in self.banks.items():
-            syms = row_symbol[b.rows]
-            hold = np.isin(syms, list(model.holds))
-            self._bank_hold[a] = hold.astype(np.float64)
-            self._bank_motion[a] = (~hold & (syms != REST) & bool(model.holds)).astype(np.float64)
+        # per entry-bank state, 1.0 where the still penalty may apply: a hold character's
+        # state (while the arm moves), a motion character's (while it holds still)
+        kinds = {a: model.state_kinds(b.symbols) for a, b in self.banks.items()}
+        self._bank_hold = {a: k[0].astype(np.float64) for a, k in kinds.items()}
+        self._bank_motion = {a: k[1].astype(np.float64) for a, k in kinds.items()}
 
     def push(self, samples: Mapping[str, ArmSample]) -> bool:
         """Take one sample per arm; True when it completed an observation."""
