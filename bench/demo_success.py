@@ -2,10 +2,13 @@
 
 For each task, runs seeds 0..N-1 (with variation) in parallel processes and prints one line per
 demo, then per task the success rate, the mean simulated duration, and the wall time per demo
-normalized to 30 s of simulation on one core (the issue's bar: 10 s or less). Ends with one line
-of JSON. Usage: python bench/demo_success.py [--seeds 20] [--workers 2] [--tasks knot2,...]
-[--keep DIR] (`--keep` writes the recordings there, for the learning benches, instead of a
-temporary directory).
+normalized to 30 s of recorded demonstration on one core (the issue's bar: 10 s or less; the
+wall time includes the takes performed again, `workcell/tasks/rehearsal.py`). Beside the
+success rate, the rate without a retake (every checked stretch passed at its first take: the
+demonstrations that tie as they would with `--takes 1`, the checks being ones every tie passes)
+and the retakes per demo. Ends with one line of JSON. Usage: python bench/demo_success.py
+[--seeds 20] [--workers 2] [--tasks knot2,...] [--takes 3] [--keep DIR] (`--keep` writes the
+recordings there, for the learning benches, instead of a temporary directory).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import numpy as np
 
 from workcell.demo import DemoResult, run_demos
 from workcell.tasks.library import TASKS
+from workcell.tasks.rehearsal import MAX_TAKES
 
 
 def main() -> None:
@@ -28,6 +32,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--tasks", default=",".join(TASKS))
     parser.add_argument("--keep", type=Path, help="keep the recordings in this directory")
+    parser.add_argument("--takes", type=int, default=MAX_TAKES, help="takes at most (1: none)")
     args = parser.parse_args()
     figures: dict[str, float] = {}
     with contextlib.ExitStack() as stack:
@@ -40,17 +45,23 @@ def main() -> None:
                 list(range(args.seeds)),
                 out,
                 workers=args.workers,
+                max_takes=args.takes,
                 on_result=lambda r: print(r.summary(), flush=True),
             )
             rate = float(np.mean([r.success for r in results]))
+            first = float(np.mean([r.success and not r.metrics["retakes"] for r in results]))
+            retakes = float(np.mean([r.metrics["retakes"] for r in results]))
             sim = float(np.mean([r.duration_s for r in results]))
             # each worker has a core of its own: wall per demo is per core
             wall_per_30s = float(np.mean([r.wall_s / r.duration_s for r in results])) * 30.0
             figures[f"{task}_success_rate"] = rate
+            figures[f"{task}_success_rate_without_retake"] = first
+            figures[f"{task}_retakes_per_demo"] = retakes
             figures[f"{task}_sim_s_mean"] = sim
             figures[f"{task}_wall_s_per_30s_demo"] = wall_per_30s
             print(
-                f"{task}: success {rate:.0%} over {len(results)} seeds, {sim:.1f} s simulated on "
+                f"{task}: success {rate:.0%} over {len(results)} seeds ({first:.0%} without a "
+                f"retake, {retakes:.2f} retakes per demo), {sim:.1f} s recorded on "
                 f"average, {wall_per_30s:.1f} s wall per 30 s demo per core",
                 flush=True,
             )

@@ -48,6 +48,7 @@ def _run_session(args: argparse.Namespace) -> int:
 def _run_demo(args: argparse.Namespace) -> int:
     from workcell.demo import run_demos
     from workcell.tasks.library import TASKS
+    from workcell.tasks.rehearsal import MAX_TAKES
 
     if args.list or args.task is None:
         for name, spec in TASKS.items():
@@ -57,6 +58,10 @@ def _run_demo(args: argparse.Namespace) -> int:
         print(
             f"error: unknown task '{args.task}'; `workcell demo --list` names them", file=sys.stderr
         )
+        return 2
+    takes = MAX_TAKES if args.takes is None else args.takes
+    if takes < 1:
+        print(f"error: --takes must be at least 1, got {takes}", file=sys.stderr)
         return 2
     seeds = list(range(args.seed, args.seed + args.n))
     done: list[object] = []
@@ -73,11 +78,17 @@ def _run_demo(args: argparse.Namespace) -> int:
 
     if bar:
         print(f"[{'':20s}] 0/{len(seeds)}", end="", file=sys.stderr, flush=True)
-    results = run_demos(args.task, seeds, args.out, workers=args.workers, on_result=report)
+    results = run_demos(
+        args.task, seeds, args.out, workers=args.workers, max_takes=takes, on_result=report
+    )
     if bar:
         print(file=sys.stderr)
     ok = sum(r.success for r in results)
-    print(f"{args.task}: {ok}/{len(results)} succeeded; recordings in {args.out}")
+    first = sum(r.success and not r.metrics.get("retakes") for r in results)
+    print(
+        f"{args.task}: {ok}/{len(results)} succeeded ({first} without a retake); "
+        f"recordings in {args.out}"
+    )
     return 0
 
 
@@ -124,6 +135,13 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0, help="first seed; seeds seed..seed+n-1")
     demo.add_argument("--out", type=Path, default=DEFAULT_RECORDINGS / "demos", help="folder")
     demo.add_argument("--workers", type=int, default=1, help="parallel processes")
+    demo.add_argument(
+        "--takes",
+        type=int,
+        default=None,
+        help="takes of a checked stretch of phases at most, when its check fails (1: no "
+        "retakes; default: MAX_TAKES of workcell/tasks/rehearsal.py, 6)",
+    )
     demo.set_defaults(func=_run_demo)
 
     replay = sub.add_parser("replay", help="re-run a recording from its input; report deviation")

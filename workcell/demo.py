@@ -20,8 +20,9 @@ from workcell.model import ARMS
 from workcell.phantom import PhantomDevice, ScriptedSource, Tremor
 from workcell.session import TeleopSession
 from workcell.session_recording import open_session_recording
-from workcell.tasks.library import TASKS
-from workcell.tasks.operator import ScriptedOperator
+from workcell.tasks.library import TASKS, TaskSpec
+from workcell.tasks.operator import TICK_S, ScriptedOperator
+from workcell.tasks.rehearsal import MAX_TAKES, Rehearsal
 from workcell.tasks.variation import Variation
 from workcell.teleop import TeleopSettings
 from workcell.thread_layout import default_pose
@@ -46,9 +47,11 @@ class DemoResult:
     def summary(self) -> str:
         turns = self.metrics.get("winding_turns")
         wound = f", winding {turns:.2f} turns" if turns is not None else ""
+        retakes = int(self.metrics.get("retakes", 0))
+        again = f", {retakes} retake{'s' * (retakes != 1)}" if retakes else ""
         return (
             f"{self.task} seed {self.seed}: {self.duration_s:.1f} s in {self.wall_s:.1f} s wall, "
-            f"{'success' if self.success else 'FAILED'}{wound} -> {self.path.name}"
+            f"{'success' if self.success else 'FAILED'}{wound}{again} -> {self.path.name}"
         )
 
 
@@ -58,19 +61,36 @@ def scripted_primitives(labels: dict[str, Any]) -> list[dict[str, Any]]:
     return list(labels.get("steps") or labels["phases"])
 
 
-def run_demo(task: str, seed: int, out_dir: str | Path, *, vary: bool = True) -> DemoResult:
-    """Perform and record one demonstration of `task`, varied by `seed` (unless not `vary`).
+def run_demo(
+    task: str, seed: int, out_dir: str | Path, *, vary: bool = True, max_takes: int = MAX_TAKES
+) -> DemoResult:
+    """Perform and record one demonstration of `task`, varied by `seed` (unless not `vary`),
+    each checked stretch of phases in at most `max_takes` takes (1: no rehearsal).
 
     Raises:
-        InputError: an unknown task name.
+        InputError: an unknown task name, or `max_takes` under 1.
     """
     if task not in TASKS:
         raise InputError(f"unknown task '{task}'; the tasks are {', '.join(TASKS)}")
-    spec = TASKS[task]
+    return perform_demo(TASKS[task], seed, out_dir, vary=vary, max_takes=max_takes)
+
+
+def perform_demo(
+    spec: TaskSpec,
+    seed: int,
+    out_dir: str | Path,
+    *,
+    vary: bool = True,
+    max_takes: int = MAX_TAKES,
+) -> DemoResult:
+    """Perform and record one demonstration of a task spec, its checked phases as takes
+    (`workcell/tasks/rehearsal.py`), into `out_dir/<name>_seed<NNNN>.mcap`."""
+    if max_takes < 1:
+        raise InputError(f"max_takes must be at least 1, got {max_takes}")
     variation = Variation.from_seed(seed) if vary else Variation.none(seed)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / f"{task}_seed{seed:04d}.mcap"
+    path = out / f"{spec.name}_seed{seed:04d}.mcap"
     wall0 = time.perf_counter()
     workcell = Workcell()
     workcell.lay_thread(variation.thread_pose(default_pose(workcell.model)))
@@ -87,28 +107,36 @@ def run_demo(task: str, seed: int, out_dir: str | Path, *, vary: bool = True) ->
     with open_session_recording(
         path,
         session,
-        task=task,
+        task=spec.name,
         operator="scripted",
         seed=seed,
         settings={"variation": variation.to_dict()},
         overwrite=True,
     ) as writer:
-        settle = 0
+        rehearsal = Rehearsal(session, operator, spec.checks, max_takes=max_takes)
+        settle = ticks = 0
         while settle < SETTLE_S * 1000 and workcell.time < MAX_DURATION_S:
+            rehearsal.before_tick()
             session.tick()
+            rehearsal.after_tick()
             settle += operator.done
+            ticks += 1
+        rehearsal.finish()
         metrics = spec.evaluate(operator.ctx)
+        metrics["retakes"] = rehearsal.retakes
+        metrics["simulated_s_with_retakes"] = ticks * TICK_S
         writer.update_metadata(
             labels={
-                "skill": task,
+                "skill": spec.name,
                 "phases": [label.to_dict() for label in operator.labels],
                 "steps": [label.to_dict() for label in operator.step_labels],
+                "takes": [t.to_dict() for t in rehearsal.takes],
                 "success": metrics,
                 "events": session.events_summary(),
             }
         )
     return DemoResult(
-        task,
+        spec.name,
         seed,
         path,
         workcell.time,
@@ -118,8 +146,8 @@ def run_demo(task: str, seed: int, out_dir: str | Path, *, vary: bool = True) ->
     )
 
 
-def _run_one(args: tuple[str, int, str, bool]) -> DemoResult:
-    return run_demo(args[0], args[1], args[2], vary=args[3])
+def _run_one(args: tuple[str, int, str, bool, int]) -> DemoResult:
+    return run_demo(args[0], args[1], args[2], vary=args[3], max_takes=args[4])
 
 
 def run_demos(
@@ -129,10 +157,11 @@ def run_demos(
     *,
     workers: int = 1,
     vary: bool = True,
+    max_takes: int = MAX_TAKES,
     on_result: Callable[[DemoResult], None] | None = None,
 ) -> list[DemoResult]:
     """Run one demonstration per seed, `workers` processes at a time; results in seed order."""
-    jobs = [(task, s, str(out_dir), vary) for s in seeds]
+    jobs = [(task, s, str(out_dir), vary, max_takes) for s in seeds]
     results: list[DemoResult] = []
 
     def collect(stream: Iterator[DemoResult]) -> None:

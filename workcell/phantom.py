@@ -157,6 +157,15 @@ class DeviceEvent:
     detail: str
 
 
+@dataclass(frozen=True)
+class DeviceSnapshot:
+    """A `PhantomDevice`'s own state: its last good reading and how many events it reported."""
+
+    last_good: PhantomSample
+    have_good: bool
+    events: int
+
+
 class PhantomDevice:
     """One Phantom: polls its source, adds tremor, refuses non-finite readings.
 
@@ -192,6 +201,14 @@ class PhantomDevice:
         good = PhantomSample(position, quat, bool(sample.button), bool(sample.clutch))
         self._last_good, self._have_good = good, True
         return good
+
+    def snapshot(self) -> DeviceSnapshot:
+        return DeviceSnapshot(self._last_good, self._have_good, len(self.events))
+
+    def restore(self, snapshot: DeviceSnapshot) -> None:
+        """Back to a `snapshot`: the events reported since are dropped with the ticks undone."""
+        self._last_good, self._have_good = snapshot.last_good, snapshot.have_good
+        del self.events[snapshot.events :]
 
     def _refuse(self, t: float, detail: str) -> PhantomSample | None:
         self.events.append(DeviceEvent(t, "non_finite_input", detail))

@@ -10,13 +10,14 @@ reproduces every later reading bit for bit.
 from __future__ import annotations
 
 from collections import Counter
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from workcell.kinematics import IkResult
 from workcell.model import ARMS
-from workcell.phantom import PhantomDevice
+from workcell.phantom import DeviceSnapshot, PhantomDevice
 from workcell.teleop import TELEOP_STATE_WIDTH, ArmTeleop, TeleopSettings
 from workcell.workcell import CONTROLLER_WIDTH_PER_ARM, Workcell, quat_to_mat
 
@@ -44,6 +45,20 @@ class RowCollector:
 
     def table(self, channel_name: str) -> np.ndarray:
         return np.array(self.rows.get(channel_name, []))
+
+
+@dataclass(frozen=True)
+class SessionSnapshot:
+    """A `TeleopSession` between two ticks (`TeleopSession.snapshot`)."""
+
+    state: np.ndarray
+    controller: np.ndarray
+    tick_index: int
+    limit_counts: Counter[str]
+    last_ik: dict[str, IkResult]
+    limited: dict[str, bool]
+    last_quat: dict[str, np.ndarray]
+    devices: dict[str, DeviceSnapshot]
 
 
 class TeleopSession:
@@ -90,6 +105,31 @@ class TeleopSession:
             self.teleops[arm].set_state_vector(controller[lo : lo + TELEOP_STATE_WIDTH])
         self.tick_index = int(round(self.workcell.time * 1000.0))
         self._last_quat = {a: self.workcell.tip_pose(a)[1] for a in ARMS}
+
+    def snapshot(self) -> SessionSnapshot:
+        """The whole session now, between ticks: physics, controllers, teleop, devices."""
+        return SessionSnapshot(
+            self.workcell.get_state(),
+            self.controller_vector(),
+            self.tick_index,
+            Counter(self.limit_counts),
+            dict(self.last_ik),
+            dict(self._limited),
+            {a: q.copy() for a, q in self._last_quat.items()},
+            {a: d.snapshot() for a, d in self.devices.items()},
+        )
+
+    def restore_snapshot(self, snapshot: SessionSnapshot) -> None:
+        """Go back to a `snapshot` of this session: the ticks since are undone (not their rows,
+        which went to the sink)."""
+        self.restore(snapshot.state, snapshot.controller)
+        self.tick_index = snapshot.tick_index
+        self.limit_counts = Counter(snapshot.limit_counts)
+        self.last_ik = dict(snapshot.last_ik)
+        self._limited = dict(snapshot.limited)
+        self._last_quat = {a: q.copy() for a, q in snapshot.last_quat.items()}
+        for arm, device in self.devices.items():
+            device.restore(snapshot.devices[arm])
 
     # -- running -----------------------------------------------------------------------------
     def tick(self) -> None:

@@ -23,22 +23,27 @@ from workcell.knot_check import close_through_pad, knot_determinant, thread_is_k
 from workcell.tasks import knot_phases as k
 from workcell.tasks import primitives as p
 from workcell.tasks.operator import Phase, TaskContext
-from workcell.thread_monitor import held_beads, jaw_frames
+from workcell.tasks.rehearsal import PhaseCheck
+from workcell.thread_monitor import held_beads, jaw_frames, jaw_winding
 
 KNOT_CENTRE = (-0.01, 0.0)  # m, nominal point of the pad where the knot is tied
 KNOT_GRASP_BEAD = 76  # the bead the left winds with; beads beyond it are the tail
 HANDOVER_POINT = (0.0, -0.012)  # m, nominal point where the thread changes hands
+LOOPS_ON_JAWS_TURNS = 0.25  # turns still round the wound jaws once they hold the tail, at
+#   least: 0.35-2.97 in the seeds that tie, 0.06-0.25 in some that lose the loops there
 TAUT_STRAIGHTNESS = 0.97  # chord / arc length from the stitch to the grasp of a taut thread
 
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """A task: its phases and how its success is measured at the end."""
+    """A task: its phases, how its success is measured at the end, and the checks after which
+    the operator performs phases again when they fail (`workcell/tasks/rehearsal.py`)."""
 
     name: str
     description: str
     phases: Callable[[], list[tuple[str, Phase]]]
     evaluate: Callable[[TaskContext], dict[str, Any]]
+    checks: tuple[PhaseCheck, ...] = ()
 
 
 def _taut_in(arm: str, other: str) -> Callable[[TaskContext], dict[str, Any]]:
@@ -120,13 +125,51 @@ def _knot_evaluate(bar_turns: float) -> Callable[[TaskContext], dict[str, Any]]:
     return evaluate
 
 
+def _knot_checks(bar_turns: float) -> tuple[PhaseCheck, ...]:
+    """What a surgeon watching the monitor checks during the tie, here read from the
+    simulation. Each holds in every seed that ties (docs/demonstrations.md), so a first take
+    that would tie is kept."""
+
+    def wound(ctx: TaskContext) -> bool:  # wound enough, and the winder still holds the thread
+        turns = float(ctx.notes.get("winding_turns", 0.0))
+        return turns >= bar_turns and p.held_bead(ctx, "left") is not None
+
+    def tail_taken(ctx: TaskContext) -> bool:  # both hold the thread, the loops still on the jaws
+        held = all(p.held_bead(ctx, arm) is not None for arm in ("left", "right"))
+        on_jaws = abs(jaw_winding(ctx.workcell, "right", ctx.layout))
+        return held and on_jaws >= LOOPS_ON_JAWS_TURNS
+
+    def knotted(ctx: TaskContext) -> bool:
+        return thread_is_knotted(ctx.layout.nodes(ctx.workcell))
+
+    return (
+        # where the thread hangs when the circle starts, and where the loops lie on the jaws
+        # after it, decide the rest: a later check that fails sends the operator back to here
+        PhaseCheck("grasp", "wind", wound),
+        PhaseCheck("grasp_tail", "grasp_tail", tail_taken, takes=1),
+        # a coil may still be half on the jaws after the strip and slide onto the tail while
+        # tightening (knot2 seed 0): only the knot at the end tells
+        PhaseCheck("pull_through", "release", knotted, takes=1),
+    )
+
+
 TASKS: dict[str, TaskSpec] = {
     spec.name: spec
     for spec in (
         TaskSpec(
-            "knot2", "instrument tie, two throws (surgeon's knot)", _knot(2.1), _knot_evaluate(1.5)
+            "knot2",
+            "instrument tie, two throws (surgeon's knot)",
+            _knot(2.1),
+            _knot_evaluate(1.5),
+            _knot_checks(1.5),
         ),
-        TaskSpec("knot1", "instrument tie, one throw", _knot(1.4), _knot_evaluate(0.75)),
+        TaskSpec(
+            "knot1",
+            "instrument tie, one throw",
+            _knot(1.4),
+            _knot_evaluate(0.75),
+            _knot_checks(0.75),
+        ),
         TaskSpec(
             "handover",
             "left picks the thread up, right takes it and pulls it taut",

@@ -12,8 +12,10 @@ scripted demonstrations reach the workcell exactly as a human's would, tremor in
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -62,6 +64,7 @@ class TaskContext:
     time_scale: float = 1.0  # this phase's duration factor (speed and per-primitive jitter)
     notes: dict[str, float] = field(default_factory=dict)  # measurements phases leave behind
     current_step: str = ""  # the step of the current phase ("" until the phase names one)
+    take: int = 0  # which take of the current phase this is (0: the first; `rehearsal.py`)
 
     def step(self, name: str) -> None:
         """The phase's next motion starts now: label it `name` (ground truth only)."""
@@ -113,6 +116,60 @@ class ScriptedOperator:
         self._current_start = 0.0
         self._pause_left = 0
         self.done = False
+        self.take = 0  # the take phases started from now on are performed as (`rehearsal.py`)
+
+    # -- rehearsal (workcell/tasks/rehearsal.py) --------------------------------------------
+    def upcoming_phase(self) -> str | None:
+        """The name of the phase that starts on the next tick, if one does."""
+        if self.done or self._current is not None or self._pause_left > 0 or not self._phases:
+            return None
+        return self._phases[0][0]
+
+    def phases_to_come(self) -> list[str]:
+        """The names of the phases not yet started, in order."""
+        return [name for name, _ in self._phases]
+
+    def snapshot(self) -> dict[str, Any]:
+        """Everything the script has decided and drawn so far (not the workcell's state),
+        taken between phases (a running phase's generator cannot be copied)."""
+        if self._current is not None:
+            raise RuntimeError("an operator snapshot is taken only between phases")
+        ctx = self.ctx
+        return copy.deepcopy(
+            {
+                "targets": ctx.targets,
+                "notes": ctx.notes,
+                "time_scale": ctx.time_scale,
+                "current_step": ctx.current_step,
+                "take": ctx.take,
+                "rng": self._rng.bit_generator.state,
+                "labels": self.labels,
+                "step_labels": self.step_labels,
+                "step": self._step,
+                "tick": self._tick,
+                "phases": self._phases,
+                "current_name": self._current_name,
+                "current_start": self._current_start,
+                "pause_left": self._pause_left,
+                "done": self.done,
+            }
+        )
+
+    def restore(self, snapshot: dict[str, Any]) -> None:
+        """Go back to a `snapshot`; a phase running now is dropped."""
+        s = copy.deepcopy(snapshot)
+        ctx = self.ctx
+        ctx.targets.clear()
+        ctx.targets.update(s["targets"])
+        ctx.notes.clear()
+        ctx.notes.update(s["notes"])
+        ctx.time_scale, ctx.current_step, ctx.take = s["time_scale"], s["current_step"], s["take"]
+        self._rng.bit_generator.state = s["rng"]
+        self.labels, self.step_labels, self._step = s["labels"], s["step_labels"], s["step"]
+        self._tick, self._phases = s["tick"], s["phases"]
+        self._current = None
+        self._current_name, self._current_start = s["current_name"], s["current_start"]
+        self._pause_left, self.done = s["pause_left"], s["done"]
 
     def targets_at(self, t: float) -> dict[str, ArmTarget]:
         """The targets for the tick at time t (s); advances the script once per new tick."""
@@ -161,6 +218,12 @@ class ScriptedOperator:
                 self._current_name, phase = self._phases.pop(0)
                 self._current_start = t
                 jitter = self._rng.uniform(1 - PRIMITIVE_JITTER, 1 + PRIMITIVE_JITTER)
+                self.ctx.take = self.take
+                if self.take:  # another take: its own duration, from its own stream
+                    stream = f"take-{len(self.labels)}-{self._current_name}-{self.ctx.take}"
+                    jitter = self.ctx.variation.rng(stream).uniform(
+                        1 - PRIMITIVE_JITTER, 1 + PRIMITIVE_JITTER
+                    )
                 self.ctx.time_scale = jitter / self.ctx.variation.speed
                 self.ctx.current_step = ""
                 self._step = ("", t)

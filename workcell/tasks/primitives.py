@@ -37,6 +37,9 @@ WIND_ENOUGH_ONE_THROW = 0.78  # turns: a single throw wound less than this when 
 #   and 11 ended at 0.71 and wind 0.83 and 0.92 with 0.03 and 0.08 turns more. Not for two
 #   throws: knot2 seed 10 (1.47) circled 0.3 turns more and lost its coil (1.46, 0.13 at the end)
 WIND_MORE = 0.3  # turns circled on at most
+WIND_TAKE_AZIMUTH = 0.35  # rad, at most, the circle's start moves by in a further take
+WIND_TAKE_RADIUS = 0.15  # of the radius, at most, it widens or narrows by
+WIND_TAKE_HEIGHT = 0.0015  # m, at most, it rises or sinks by
 
 
 def thread_heading(ctx: TaskContext, bead: int) -> float:
@@ -218,7 +221,9 @@ def wind(
     grasp with `approach_turn=pi`), so the rest is spread over the circle. The winder circles
     `height` m above the pad (default WIND_HEIGHT, or WIND_HEIGHT_ONE_THROW for a single
     throw). A single throw wound less than WIND_ENOUGH_ONE_THROW turns when the circle ends goes
-    on round, WIND_MORE turns at most. Leaves the peak and final winding (turns) in
+    on round, WIND_MORE turns at most. A further take of the winding (`ctx.take`,
+    `rehearsal.py`) starts the circle elsewhere and makes it wider or narrower, higher or lower
+    (WIND_TAKE_*), as an operator trying again would. Leaves the peak and final winding (turns) in
     ctx.notes["winding_turns"] and ["winding_turns_end"], the turns circled on in
     ["winding_more_turns"].
     """
@@ -229,13 +234,19 @@ def wind(
     def phase(ctx: TaskContext) -> Iterator[None]:
         cx, cy = ctx.notes["jaw_x"], ctx.notes["jaw_y"]
         az0 = ctx.variation.heading(start_azimuth)
+        r, h0 = radius, height
+        if ctx.take:  # performed again (rehearsal.py): where it starts, how wide, how high
+            draw = ctx.variation.rng(f"wind-take{ctx.take}")
+            az0 += draw.uniform(-WIND_TAKE_AZIMUTH, WIND_TAKE_AZIMUTH)
+            r *= draw.uniform(1 - WIND_TAKE_RADIUS, 1 + WIND_TAKE_RADIUS)
+            h0 += draw.uniform(-WIND_TAKE_HEIGHT, WIND_TAKE_HEIGHT)
         sweep = 2 * np.pi * turns
         kappa = min(1.0, roll_budget / sweep)
         lead = (1 - kappa) * sweep / 2
         grasp_yaw = ctx.notes.get(f"grasp_yaw_{winder}", 0.0)
 
         def pose(phi: float, h: float) -> tuple[np.ndarray, float]:
-            pos = np.array([cx + radius * np.cos(phi), cy + radius * np.sin(phi), h])
+            pos = np.array([cx + r * np.cos(phi), cy + r * np.sin(phi), h])
             return pos, az0 + np.pi + lead + kappa * (phi - az0)
 
         def steer(phi: float, h: float) -> None:
@@ -246,14 +257,14 @@ def wind(
         def wound() -> float:
             return abs(jaw_winding(ctx.workcell, other, ctx.layout))
 
-        pos, yaw = pose(az0, height + 0.004)
+        pos, yaw = pose(az0, h0 + 0.004)
         offset = 2 * np.pi * round((yaw - grasp_yaw) / (2 * np.pi))
         yield from turn_down(ctx, winder, pos, (grasp_yaw, yaw - offset), 0.8)
         n = round(turns * ctx.duration(period) * 1000)
         peak = 0.0
         for k in range(n):
             s = (k + 1) / n
-            steer(az0 + sweep * s, height + 0.004 * (1 - min(1.0, 8 * s)))
+            steer(az0 + sweep * s, h0 + 0.004 * (1 - min(1.0, 8 * s)))
             if k % 10 == 0:
                 peak = max(peak, wound())
             yield
@@ -261,7 +272,7 @@ def wind(
         extra = 0  # ticks circled on: an operator watching goes round until it is wound enough
         while peak < enough and extra < WIND_MORE * ctx.duration(period) * 1000:
             extra += 1
-            steer(az0 + sweep * (1 + extra / n), height)
+            steer(az0 + sweep * (1 + extra / n), h0)
             if extra % 10 == 0:
                 peak = max(peak, wound())
             yield
