@@ -60,11 +60,12 @@ def test_a_failed_check_performs_the_phase_again_from_where_it_started(runs: dic
     once, twice = load_recording(runs["once"].path), load_recording(runs["twice"].path)
     lift_once = _phase(once.metadata.labels, "lift")
     lift_twice = _phase(twice.metadata.labels, "lift")
-    # checked twice: at the end of the first take, and at the end of the second, which starts
-    # where the first did (the clock went back)
+    # checked twice, each time where the task's success is read (the lift ends the task): at
+    # the end of the first take, which the recording without checks shows, and at the end of
+    # the second, which started where the first did (the clock went back)
     first_end, second_end = runs["calls"]
-    assert first_end == pytest.approx(lift_once["end_s"], abs=2e-3)
-    assert second_end == pytest.approx(lift_twice["end_s"], abs=2e-3)
+    assert first_end == pytest.approx(once.samples.t[-1], abs=3e-3)
+    assert second_end == pytest.approx(twice.samples.t[-1], abs=3e-3)
     assert lift_twice["start_s"] == lift_once["start_s"]
     # the second take is another performance: its duration was drawn again
     d_once = lift_once["end_s"] - lift_once["start_s"]

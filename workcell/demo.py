@@ -113,13 +113,18 @@ def perform_demo(
         settings={"variation": variation.to_dict()},
         overwrite=True,
     ) as writer:
-        rehearsal = Rehearsal(session, operator, spec.checks, max_takes=max_takes)
+        settle_ticks = round(SETTLE_S / TICK_S)
+        rehearsal = Rehearsal(
+            session, operator, spec.checks, max_takes=max_takes, settle_ticks=settle_ticks
+        )
         settle = ticks = 0
-        while settle < SETTLE_S * 1000 and workcell.time < MAX_DURATION_S:
+        while workcell.time < MAX_DURATION_S:
+            if settle >= settle_ticks and not rehearsal.rehearsing:
+                break
             rehearsal.before_tick()
             session.tick()
             rehearsal.after_tick()
-            settle += operator.done
+            settle = settle + 1 if operator.done else 0  # a retake undoes the script's end
             ticks += 1
         rehearsal.finish()
         metrics = spec.evaluate(operator.ctx)

@@ -104,12 +104,14 @@ class Rehearsal:
 
     Call `before_tick` and `after_tick` around every `session.tick()`, and `finish` once the
     script is done. A stretch that fails is performed again from its start, `max_takes` times
-    in all; when those are spent, the stretch before it is performed again (its outcome may be
-    what failed: where the loops lie after the winding decides the strip), and so on back to
-    the first, `max_retakes` in all for the demonstration. Rows are held back from the first
-    checked stretch until the last has passed (or the retakes are spent): a fall-back must be
-    able to undo the stretches that passed. When no retake is left, the take that failed
-    stands, and later checks are not made.
+    in all (or its check's own `takes`); when those are spent, the stretch before it is
+    performed again (its outcome may be what failed: where the loops lie after the winding
+    decides the strip), and so on back to the first, `max_retakes` in all for the
+    demonstration. A stretch that ends the task is checked `settle_ticks` after the script is
+    done, where the task's success is read (a knot can come undone as the jaws open). Rows
+    are held back from the first checked stretch until the last has passed (or the retakes
+    are spent): a fall-back must be able to undo the stretches that passed. When no retake is
+    left, the take that failed stands, and later checks are not made.
     """
 
     def __init__(
@@ -120,6 +122,7 @@ class Rehearsal:
         *,
         max_takes: int = MAX_TAKES,
         max_retakes: int = MAX_RETAKES,
+        settle_ticks: int = 0,
     ) -> None:
         if max_takes < 1:
             raise ValueError(f"max_takes must be at least 1, got {max_takes}")
@@ -130,6 +133,9 @@ class Rehearsal:
         self.retakes_left = max_retakes if max_takes > 1 else 0
         self.retakes = 0
         self.failed = False
+        self.settle_ticks = settle_ticks  # a stretch ending the task is checked this many ticks
+        #   after the script is done, where the task's success is read
+        self._done_ticks = 0
         self._performed: dict[int, int] = {}  # place of a stretch's first phase: performances
         self._outcome: dict[int, tuple[PhaseCheck, bool]] = {}
         self._buffer = RowBuffer()
@@ -178,11 +184,15 @@ class Rehearsal:
 
     def after_tick(self) -> None:
         """When a checked stretch has just ended: go on, or perform it (or one before) again."""
+        self._done_ticks = self._done_ticks + 1 if self.operator.done else 0
         if not self._chain:
             return
         top = self._chain[-1]
         if top.passed or len(self.operator.labels) <= top.end:
             return  # between stretches, or still running
+        last = not self.operator.phases_to_come()
+        if last and (not self.operator.done or self._done_ticks < self.settle_ticks):
+            return  # the task's last stretch: checked where its success will be read
         passed = bool(top.check.passes(self.operator.ctx))
         self._outcome[top.index] = (top.check, passed)
         if passed:
@@ -204,6 +214,7 @@ class Rehearsal:
         del self._buffer.rows[again.rows_at :]
         self.session.restore_snapshot(again.session)
         self.operator.restore(again.operator)
+        self._done_ticks = 0
         again.take += 1
         again.passed = False
         self._performed[again.index] += 1
