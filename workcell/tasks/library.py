@@ -143,9 +143,10 @@ def _knot_checks(bar_turns: float) -> tuple[PhaseCheck, ...]:
         return thread_is_knotted(ctx.layout.nodes(ctx.workcell))
 
     return (
-        # where the thread hangs when the circle starts, and where the loops lie on the jaws
-        # after it, decide the rest: a later check that fails sends the operator back to here
-        PhaseCheck("grasp", "wind", wound),
+        # where the loops lie on the jaws after the winding decides the rest: a later check
+        # that fails sends the operator back to here. Not further back: a same-seed knot1 and
+        # knot2 stay identical until their windings start
+        PhaseCheck("wind", "wind", wound),
         PhaseCheck("grasp_tail", "grasp_tail", tail_taken, takes=1),
         # a coil may still be half on the jaws after the strip and slide onto the tail while
         # tightening (knot2 seed 0): only the knot at the end tells
