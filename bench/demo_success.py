@@ -7,7 +7,7 @@ wall time includes the takes performed again, `workcell/tasks/rehearsal.py`). Be
 success rate, the rate without a retake (every checked stretch passed at its first take: the
 demonstrations that tie as they would with `--takes 1`, the checks being ones every tie passes)
 and the retakes per demo. Ends with one line of JSON. Usage: python bench/demo_success.py
-[--seeds 20] [--workers 2] [--tasks knot2,...] [--takes 3] [--keep DIR] (`--keep` writes the
+[--seeds 20] [--workers 2] [--tasks knot2,...] [--takes 6] [--keep DIR] (`--keep` writes the
 recordings there, for the learning benches, instead of a temporary directory).
 """
 

@@ -117,14 +117,13 @@ def perform_demo(
         rehearsal = Rehearsal(
             session, operator, spec.checks, max_takes=max_takes, settle_ticks=settle_ticks
         )
-        settle = ticks = 0
+        ticks = 0
         while workcell.time < MAX_DURATION_S:
-            if settle >= settle_ticks and not rehearsal.rehearsing:
+            if rehearsal.done_ticks >= settle_ticks and not rehearsal.rehearsing:
                 break
             rehearsal.before_tick()
             session.tick()
             rehearsal.after_tick()
-            settle = settle + 1 if operator.done else 0  # a retake undoes the script's end
             ticks += 1
         rehearsal.finish()
         metrics = spec.evaluate(operator.ctx)

@@ -117,7 +117,6 @@ def hold(
 def jitter(ctx: TaskContext, stream: str, scale: float) -> np.ndarray:
     """A (3,) random horizontal offset, metres, for a via point (seeded per demo and purpose,
     drawn again for each further take of a phase)."""
-    name = f"{stream}-take{ctx.take}" if ctx.take else stream
-    offset = ctx.variation.rng(name).normal(0.0, scale, size=3)
+    offset = ctx.rng(stream).normal(0.0, scale, size=3)
     offset[2] = 0.0
     return offset

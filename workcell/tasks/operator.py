@@ -64,7 +64,9 @@ class TaskContext:
     time_scale: float = 1.0  # this phase's duration factor (speed and per-primitive jitter)
     notes: dict[str, float] = field(default_factory=dict)  # measurements phases leave behind
     current_step: str = ""  # the step of the current phase ("" until the phase names one)
-    take: int = 0  # which take of the current phase this is (0: the first; `rehearsal.py`)
+    take: int = 0  # which take the phases now performed belong to: 0 until `rehearsal.py`
+    #   performs a stretch again (then the number of its retake, for it and all after it);
+    #   a further take draws from streams of its own (`rng`)
 
     def step(self, name: str) -> None:
         """The phase's next motion starts now: label it `name` (ground truth only)."""
@@ -74,6 +76,11 @@ class TaskContext:
         """The operator waits now, not moving (say, watching the thread settle): no step label
         until the next `step` or the phase's end, as in the pauses between phases."""
         self.current_step = WAIT
+
+    def rng(self, stream: str) -> np.random.Generator:
+        """The demo's random stream for one purpose (`Variation.rng`), drawn afresh in a
+        further take."""
+        return self.variation.rng(f"{stream}-take{self.take}" if self.take else stream)
 
     def duration(self, nominal_s: float) -> float:
         """A nominal duration, seconds, at this demonstration's and this phase's speed."""
@@ -116,7 +123,6 @@ class ScriptedOperator:
         self._current_start = 0.0
         self._pause_left = 0
         self.done = False
-        self.take = 0  # the take phases started from now on are performed as (`rehearsal.py`)
 
     # -- rehearsal (workcell/tasks/rehearsal.py) --------------------------------------------
     def upcoming_phase(self) -> str | None:
@@ -141,7 +147,6 @@ class ScriptedOperator:
                 "notes": ctx.notes,
                 "time_scale": ctx.time_scale,
                 "current_step": ctx.current_step,
-                "take": ctx.take,
                 "rng": self._rng.bit_generator.state,
                 "labels": self.labels,
                 "step_labels": self.step_labels,
@@ -156,14 +161,14 @@ class ScriptedOperator:
         )
 
     def restore(self, snapshot: dict[str, Any]) -> None:
-        """Go back to a `snapshot`; a phase running now is dropped."""
+        """Go back to a `snapshot`; a phase running now is dropped (`ctx.take` is the caller's)."""
         s = copy.deepcopy(snapshot)
         ctx = self.ctx
         ctx.targets.clear()
         ctx.targets.update(s["targets"])
         ctx.notes.clear()
         ctx.notes.update(s["notes"])
-        ctx.time_scale, ctx.current_step, ctx.take = s["time_scale"], s["current_step"], s["take"]
+        ctx.time_scale, ctx.current_step = s["time_scale"], s["current_step"]
         self._rng.bit_generator.state = s["rng"]
         self.labels, self.step_labels, self._step = s["labels"], s["step_labels"], s["step"]
         self._tick, self._phases = s["tick"], s["phases"]
@@ -218,8 +223,7 @@ class ScriptedOperator:
                 self._current_name, phase = self._phases.pop(0)
                 self._current_start = t
                 jitter = self._rng.uniform(1 - PRIMITIVE_JITTER, 1 + PRIMITIVE_JITTER)
-                self.ctx.take = self.take
-                if self.take:  # another take: its own duration, from its own stream
+                if self.ctx.take:  # another take: its own duration, from its own stream
                     stream = f"take-{len(self.labels)}-{self._current_name}-{self.ctx.take}"
                     jitter = self.ctx.variation.rng(stream).uniform(
                         1 - PRIMITIVE_JITTER, 1 + PRIMITIVE_JITTER

@@ -236,7 +236,7 @@ def wind(
         az0 = ctx.variation.heading(start_azimuth)
         r, h0 = radius, height
         if ctx.take:  # performed again (rehearsal.py): where it starts, how wide, how high
-            draw = ctx.variation.rng(f"wind-take{ctx.take}")
+            draw = ctx.rng("wind")
             az0 += draw.uniform(-WIND_TAKE_AZIMUTH, WIND_TAKE_AZIMUTH)
             r *= draw.uniform(1 - WIND_TAKE_RADIUS, 1 + WIND_TAKE_RADIUS)
             h0 += draw.uniform(-WIND_TAKE_HEIGHT, WIND_TAKE_HEIGHT)

@@ -129,13 +129,16 @@ class Rehearsal:
         self.session = session
         self.operator = operator
         self.checks = {c.first: c for c in checks}
+        if len(self.checks) < len(checks):
+            raise ValueError(f"two checks start at the same phase: {[c.first for c in checks]}")
         self.max_takes = max_takes
-        self.retakes_left = max_retakes if max_takes > 1 else 0
+        self.retakes_left = max_retakes
         self.retakes = 0
         self.failed = False
         self.settle_ticks = settle_ticks  # a stretch ending the task is checked this many ticks
         #   after the script is done, where the task's success is read
-        self._done_ticks = 0
+        self.done_ticks = 0  # ticks since the script was done (0 while it runs; a retake undoes
+        #   its end)
         self._performed: dict[int, int] = {}  # place of a stretch's first phase: performances
         self._outcome: dict[int, tuple[PhaseCheck, bool]] = {}
         self._buffer = RowBuffer()
@@ -184,14 +187,14 @@ class Rehearsal:
 
     def after_tick(self) -> None:
         """When a checked stretch has just ended: go on, or perform it (or one before) again."""
-        self._done_ticks = self._done_ticks + 1 if self.operator.done else 0
+        self.done_ticks = self.done_ticks + 1 if self.operator.done else 0
         if not self._chain:
             return
         top = self._chain[-1]
         if top.passed or len(self.operator.labels) <= top.end:
             return  # between stretches, or still running
         last = not self.operator.phases_to_come()
-        if last and (not self.operator.done or self._done_ticks < self.settle_ticks):
+        if last and (not self.operator.done or self.done_ticks < self.settle_ticks):
             return  # the task's last stretch: checked where its success will be read
         passed = bool(top.check.passes(self.operator.ctx))
         self._outcome[top.index] = (top.check, passed)
@@ -214,13 +217,14 @@ class Rehearsal:
         del self._buffer.rows[again.rows_at :]
         self.session.restore_snapshot(again.session)
         self.operator.restore(again.operator)
-        self._done_ticks = 0
+        self.done_ticks = 0
         again.take += 1
         again.passed = False
         self._performed[again.index] += 1
         self.retakes += 1
         self.retakes_left -= 1
-        self.operator.take = self.retakes  # every retake draws its phases afresh
+        # every retake draws its phases, and all after them, afresh
+        self.operator.ctx.take = self.retakes
 
     def _takes_of(self, stretch: _Stretch) -> int:
         limit = stretch.check.takes
