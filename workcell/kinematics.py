@@ -54,6 +54,7 @@ class IkResult:
     joints: np.ndarray  # (6,) rad, except insertion in metres
     limited: bool
     limited_joints: tuple[int, ...]
+    requested: np.ndarray  # (6,) the joints the pose asks for, before clamping
 
 
 def forward(geom: InstrumentGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -97,4 +98,4 @@ def inverse(
         clamped.append(inside)
         if inside != value:
             limited.append(i)
-    return IkResult(np.array(clamped), bool(limited), tuple(limited))
+    return IkResult(np.array(clamped), bool(limited), tuple(limited), np.array(q))

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from workcell.kinematics import inverse
 from workcell.tasks.motions import (
     CLOSE_TIME,
     GRASP_HEIGHT,
@@ -40,6 +41,12 @@ WIND_MORE = 0.3  # turns circled on at most
 WIND_TAKE_AZIMUTH = 0.35  # rad, at most, the circle's start moves by in a further take
 WIND_TAKE_RADIUS = 0.15  # of the radius, at most, it widens or narrows by
 WIND_TAKE_HEIGHT = 0.0015  # m, at most, it rises or sinks by
+WIND_ROLL_MARGIN = 0.1  # rad the winder's roll joint keeps from its stops on the way to the
+#   circle's start. A target past a stop is clamped, which swings the tip millimetres off its
+#   path: knot1 seed 8's came within 1.8 mm of the wound jaws and hit them at 5.2 N. 10 of
+#   knot1's 20 seeds were clamped in their winding's first second (none of knot2's). So the
+#   circle starts where the wrist allows
+WIND_START_SHIFT = 1.2  # rad the circle's start moves by at most for that
 
 
 def thread_heading(ctx: TaskContext, bead: int) -> float:
@@ -202,6 +209,20 @@ def pull_taut(
     return phase
 
 
+def _roll_path(ctx: TaskContext, arm: str, way: list[tuple[np.ndarray, float]]) -> np.ndarray:
+    """The roll joint angles (rad, before any clamping) `arm`'s poses along `way` ((tip
+    position m, jaws-down yaw rad) pairs) ask for, each taken nearest the one before, from the
+    roll now."""
+    geometry = ctx.workcell.geometry[arm]
+    roll = float(ctx.workcell.joint_positions(arm)[3])
+    rolls = []
+    for position, yaw in way:
+        ik = inverse(geometry, position, jaws_down(yaw), previous_roll=roll)
+        roll = float(ik.requested[3])
+        rolls.append(roll)
+    return np.array(rolls)
+
+
 def wind(
     winder: str,
     other: str,
@@ -223,7 +244,9 @@ def wind(
     throw). A single throw wound less than WIND_ENOUGH_ONE_THROW turns when the circle ends goes
     on round, WIND_MORE turns at most. A further take of the winding (`ctx.take`,
     `rehearsal.py`) starts the circle elsewhere and makes it wider or narrower, higher or lower
-    (WIND_TAKE_*), as an operator trying again would. Leaves the peak and final winding (turns) in
+    (WIND_TAKE_*), as an operator trying again would. The circle starts where the winder's roll
+    joint reaches it off its stops (WIND_ROLL_MARGIN), moved on round by up to WIND_START_SHIFT
+    rad, in ctx.notes["winding_start_shift"]. Leaves the peak and final winding (turns) in
     ctx.notes["winding_turns"] and ["winding_turns_end"], the turns circled on in
     ["winding_more_turns"].
     """
@@ -240,14 +263,32 @@ def wind(
             az0 += draw.uniform(-WIND_TAKE_AZIMUTH, WIND_TAKE_AZIMUTH)
             r *= draw.uniform(1 - WIND_TAKE_RADIUS, 1 + WIND_TAKE_RADIUS)
             h0 += draw.uniform(-WIND_TAKE_HEIGHT, WIND_TAKE_HEIGHT)
+        az_nominal = az0
         sweep = 2 * np.pi * turns
-        kappa = min(1.0, roll_budget / sweep)
-        lead = (1 - kappa) * sweep / 2
         grasp_yaw = ctx.notes.get(f"grasp_yaw_{winder}", 0.0)
+        here = ctx.targets[winder].position.copy()
+        lo, hi = ctx.workcell.geometry[winder].joint_ranges[3]
+
+        kappa = min(1.0, roll_budget / sweep)  # the jaws' share of the circle's turn
+        lead = (1 - kappa) * sweep / 2
 
         def pose(phi: float, h: float) -> tuple[np.ndarray, float]:
             pos = np.array([cx + r * np.cos(phi), cy + r * np.sin(phi), h])
             return pos, az0 + np.pi + lead + kappa * (phi - az0)
+
+        offset = 2 * np.pi * round((pose(az0, h0)[1] - grasp_yaw) / (2 * np.pi))
+        # start where the wrist allows: if the roll would pass its stop on the way to the
+        # circle's start, the circle starts later (or earlier) by as much
+        start, yaw0 = pose(az0, h0 + 0.004)
+        way = [
+            (here + s * (start - here), grasp_yaw + s * (yaw0 - offset - grasp_yaw))
+            for s in np.linspace(0.0, 1.0, 9)[1:]
+        ]
+        rolls = _roll_path(ctx, winder, way)
+        shift = max(0.0, rolls.max() - (hi - WIND_ROLL_MARGIN))
+        shift -= max(0.0, (lo + WIND_ROLL_MARGIN) - rolls.min())
+        az0 += float(np.clip(shift, -WIND_START_SHIFT, WIND_START_SHIFT))
+        ctx.notes["winding_start_shift"] = az0 - az_nominal
 
         def steer(phi: float, h: float) -> None:
             pos, yaw = pose(phi, h)
@@ -258,7 +299,6 @@ def wind(
             return abs(jaw_winding(ctx.workcell, other, ctx.layout))
 
         pos, yaw = pose(az0, h0 + 0.004)
-        offset = 2 * np.pi * round((yaw - grasp_yaw) / (2 * np.pi))
         yield from turn_down(ctx, winder, pos, (grasp_yaw, yaw - offset), 0.8)
         n = round(turns * ctx.duration(period) * 1000)
         peak = 0.0
