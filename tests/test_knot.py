@@ -13,6 +13,7 @@ from workcell.knot_check import (
     close_through_pad,
     knot_determinant,
     thread_is_knotted,
+    threaded_determinant,
 )
 from workcell.thread_monitor import ThreadLayout
 
@@ -64,3 +65,30 @@ def test_wound_but_unpierced_strand_is_not_knotted() -> None:
 
 def test_thread_at_rest_in_the_workcell_is_not_knotted(workcell) -> None:
     assert not thread_is_knotted(ThreadLayout.of(workcell).nodes(workcell))
+
+
+def _loop_round_jaws(turns: float, tail_z: float) -> np.ndarray:
+    """A strand from the stitch along the pad, `turns` turns 3 mm round a vertical jaw axis at
+    the origin (5-7 mm up), out to a holder 30 mm away and back as the tail into the jaws, held
+    on their axis `tail_z` m up. The last row is the held bead."""
+    phi = np.linspace(0.0, 2 * np.pi * turns, int(60 * turns))
+    rise = 0.002 * phi / (2 * np.pi * max(turns, 1e-9))
+    coil = np.column_stack([0.003 * np.cos(phi), 0.003 * np.sin(phi), 0.005 + rise])
+    stitch = [[-0.05, 0.0, 0.0], [-0.02, 0.0, 0.0004], [0.003, -0.004, 0.004]]
+    holder = [[0.01, 0.03, 0.006], [0.02, 0.02, 0.003]]
+    tail = [[0.008, 0.002, tail_z], [0.0, 0.0, tail_z]]
+    return np.vstack([stitch, coil, holder, tail])
+
+
+def test_a_tail_held_below_a_loop_round_the_jaws_is_threaded_through_it() -> None:
+    pivot, axis = np.array([0.0, 0.0, 0.010]), np.array([0.0, 0.0, -1.0])
+    wound = _loop_round_jaws(1.0, 0.002)
+    assert threaded_determinant(wound, len(wound) - 1, pivot, axis) == 3  # one throw ties
+    assert not thread_is_knotted(wound)  # not yet: the loop is still on the jaws
+    # no loop round the jaws, or the tail taken above the loop: stripping ties nothing
+    bare = _loop_round_jaws(0.0, 0.002)
+    assert threaded_determinant(bare, len(bare) - 1, pivot, axis) == 1
+    above = _loop_round_jaws(1.0, 0.009)
+    assert threaded_determinant(above, len(above) - 1, pivot, axis) == 1
+    coil = _loop_round_jaws(2.0, 0.002)  # two throws: a knot too, another one
+    assert threaded_determinant(coil, len(coil) - 1, pivot, axis) not in (1, 3)

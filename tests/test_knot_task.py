@@ -23,6 +23,8 @@ def test_knot2_demo_ties_a_knot_with_phases_in_order(tmp_path) -> None:
     assert result.metrics["winding_turns"] >= 1.5
     assert result.metrics["knotted"], result.metrics
     assert result.success
+    # the tail was threaded through the coil when taken (a coil of two throws: 5 or 7)
+    assert result.metrics["threaded_determinant_at_tail_grasp"] in (5, 7)
     phases = load_recording(result.path).metadata.labels["phases"]
     assert [phase["name"] for phase in phases] == KNOT_PHASES
 
@@ -32,3 +34,4 @@ def test_knot1_demo_ties_a_single_throw(tmp_path) -> None:
     assert result.metrics["winding_turns"] >= 0.75
     assert result.metrics["knotted"], result.metrics
     assert result.success
+    assert result.metrics["threaded_determinant_at_tail_grasp"] == 3  # through the one loop

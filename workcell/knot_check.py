@@ -101,3 +101,36 @@ def thread_is_knotted(nodes: npt.ArrayLike) -> bool:
     loop = close_through_pad(nodes)
     values = {knot_determinant(loop, view=v) for v in PROJECTIONS}
     return min(values) > 1
+
+
+THREADED_ABOVE = 0.008  # m up the jaw axis past the jaw pivot where the stripped tail leaves it
+THREADED_RISE = 0.05  # m it then rises before it is led away and closed through the pad
+THREADED_AWAY = 0.3  # m it is led away from the stitch, horizontally
+
+
+def threaded_determinant(
+    nodes: npt.ArrayLike, held: int, pivot: npt.ArrayLike, axis: npt.ArrayLike
+) -> int:
+    """The knot determinant the thread would have if the loops round a pair of jaws were
+    stripped off them onto the tail the jaws hold: 3 when one throw would tie, 1 when the tail
+    is not through the loops.
+
+    The thread (N, 3) m, anchor first, is cut after bead `held` (the held bead furthest along
+    it) and led from there along the jaw axis (`pivot` (3,) m, `axis` (3,) unit toward the jaw
+    ends) up through everything round the jaws, THREADED_ABOVE m past the pivot, then straight
+    up THREADED_RISE m and THREADED_AWAY m horizontally away from the anchor, above all the
+    rest, and closed through the pad (`close_through_pad`). That is the path the tail takes
+    through the loops when they slide off the jaw ends. The smallest value over PROJECTIONS.
+    """
+    p = np.asarray(nodes, dtype=float)
+    c = np.asarray(pivot, dtype=float)
+    z = np.asarray(axis, dtype=float)
+    on_axis = c + float((p[held] - c) @ z) * z
+    top = c - THREADED_ABOVE * z
+    risen = top + [0.0, 0.0, THREADED_RISE]
+    away = c - p[0]
+    away[2] = 0.0
+    away /= max(float(np.linalg.norm(away)), 1e-12)
+    curve = np.vstack([p[: held + 1], on_axis, top, risen, risen + THREADED_AWAY * away])
+    loop = close_through_pad(curve)
+    return min(knot_determinant(loop, view=v) for v in PROJECTIONS)

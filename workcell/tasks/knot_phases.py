@@ -32,6 +32,7 @@ from collections.abc import Generator, Iterator
 import numpy as np
 
 from workcell.kinematics import inverse
+from workcell.knot_check import threaded_determinant
 from workcell.tasks.motions import (
     CLOSE_TIME,
     GRASP_HEIGHT,
@@ -264,6 +265,13 @@ def grasp_tail(holder: str, wound: str) -> Phase:
             yield from move(ctx, holder, held.position - [0.0, 0.0, TAIL_LIFT], None, 0.3)
             yield from move(ctx, holder, held.position - SLIDE_IN * _tail_line(ctx)[1], None, 0.3)
         ctx.notes["tail_held"] = float(_holds(ctx, wound))
+        tail_beads = _held(ctx, wound)
+        pivot, z = winding_axis(ctx.workcell, wound)
+        nodes = ctx.layout.nodes(ctx.workcell)
+        # whether stripping the loops now would tie (0: the wound jaws hold no bead)
+        ctx.notes["threaded_determinant"] = (
+            float(threaded_determinant(nodes, max(tail_beads), pivot, z)) if tail_beads else 0.0
+        )
 
     return phase
 

@@ -120,6 +120,9 @@ def _knot_evaluate(bar_turns: float) -> Callable[[TaskContext], dict[str, Any]]:
             "winding_turns": turns,
             "winding_turns_end": float(ctx.notes.get("winding_turns_end", 0.0)),
             "winding_bar_turns": bar_turns,
+            # the knot determinant stripping the loops would have given when the tail was
+            # taken (knot_check.threaded_determinant; 0: no tail held): 1 means not threaded
+            "threaded_determinant_at_tail_grasp": int(ctx.notes.get("threaded_determinant", 0)),
         }
 
     return evaluate
