@@ -24,13 +24,11 @@ from workcell.tasks import knot_phases as k
 from workcell.tasks import primitives as p
 from workcell.tasks.operator import Phase, TaskContext
 from workcell.tasks.rehearsal import PhaseCheck
-from workcell.thread_monitor import held_beads, jaw_frames, jaw_winding
+from workcell.thread_monitor import held_beads, jaw_frames
 
 KNOT_CENTRE = (-0.01, 0.0)  # m, nominal point of the pad where the knot is tied
 KNOT_GRASP_BEAD = 76  # the bead the left winds with; beads beyond it are the tail
 HANDOVER_POINT = (0.0, -0.012)  # m, nominal point where the thread changes hands
-LOOPS_ON_JAWS_TURNS = 0.25  # turns still round the wound jaws once they hold the tail, at
-#   least: 0.35-2.97 in the seeds that tie, 0.06-0.25 in some that lose the loops there
 TAUT_STRAIGHTNESS = 0.97  # chord / arc length from the stitch to the grasp of a taut thread
 
 
@@ -137,10 +135,9 @@ def _knot_checks(bar_turns: float) -> tuple[PhaseCheck, ...]:
         turns = float(ctx.notes.get("winding_turns", 0.0))
         return turns >= bar_turns and p.held_bead(ctx, "left") is not None
 
-    def tail_taken(ctx: TaskContext) -> bool:  # both hold the thread, the loops still on the jaws
+    def tail_taken(ctx: TaskContext) -> bool:  # both hold the thread, the tail through the loops
         held = all(p.held_bead(ctx, arm) is not None for arm in ("left", "right"))
-        on_jaws = abs(jaw_winding(ctx.workcell, "right", ctx.layout))
-        return held and on_jaws >= LOOPS_ON_JAWS_TURNS
+        return held and ctx.notes.get("threaded_determinant", 0.0) > 1
 
     def knotted(ctx: TaskContext) -> bool:
         return thread_is_knotted(ctx.layout.nodes(ctx.workcell))
