@@ -209,18 +209,20 @@ def pull_taut(
     return phase
 
 
-def _roll_path(ctx: TaskContext, arm: str, way: list[tuple[np.ndarray, float]]) -> np.ndarray:
-    """The roll joint angles (rad, before any clamping) `arm`'s poses along `way` ((tip
-    position m, jaws-down yaw rad) pairs) ask for, each taken nearest the one before, from the
-    roll now."""
+def _past_stops(ctx: TaskContext, arm: str, way: list[tuple[np.ndarray, float]]) -> float:
+    """How far (rad) the roll joint `arm`'s poses along `way` ((tip position m, jaws-down yaw
+    rad) pairs) ask for passes its stops, less WIND_ROLL_MARGIN: positive past the upper one,
+    negative past the lower, 0 within. Each pose's roll is taken nearest the one before (the
+    inverse kinematics before clamping), from the roll now."""
     geometry = ctx.workcell.geometry[arm]
+    lo, hi = geometry.joint_ranges[3]
     roll = float(ctx.workcell.joint_positions(arm)[3])
     rolls = []
     for position, yaw in way:
-        ik = inverse(geometry, position, jaws_down(yaw), previous_roll=roll)
-        roll = float(ik.requested[3])
+        roll = float(inverse(geometry, position, jaws_down(yaw), previous_roll=roll).requested[3])
         rolls.append(roll)
-    return np.array(rolls)
+    above = max(0.0, max(rolls) - (hi - WIND_ROLL_MARGIN))
+    return above - max(0.0, (lo + WIND_ROLL_MARGIN) - min(rolls))
 
 
 def wind(
@@ -263,11 +265,9 @@ def wind(
             az0 += draw.uniform(-WIND_TAKE_AZIMUTH, WIND_TAKE_AZIMUTH)
             r *= draw.uniform(1 - WIND_TAKE_RADIUS, 1 + WIND_TAKE_RADIUS)
             h0 += draw.uniform(-WIND_TAKE_HEIGHT, WIND_TAKE_HEIGHT)
-        az_nominal = az0
         sweep = 2 * np.pi * turns
         grasp_yaw = ctx.notes.get(f"grasp_yaw_{winder}", 0.0)
         here = ctx.targets[winder].position.copy()
-        lo, hi = ctx.workcell.geometry[winder].joint_ranges[3]
 
         kappa = min(1.0, roll_budget / sweep)  # the jaws' share of the circle's turn
         lead = (1 - kappa) * sweep / 2
@@ -284,11 +284,9 @@ def wind(
             (here + s * (start - here), grasp_yaw + s * (yaw0 - offset - grasp_yaw))
             for s in np.linspace(0.0, 1.0, 9)[1:]
         ]
-        rolls = _roll_path(ctx, winder, way)
-        shift = max(0.0, rolls.max() - (hi - WIND_ROLL_MARGIN))
-        shift -= max(0.0, (lo + WIND_ROLL_MARGIN) - rolls.min())
-        az0 += float(np.clip(shift, -WIND_START_SHIFT, WIND_START_SHIFT))
-        ctx.notes["winding_start_shift"] = az0 - az_nominal
+        shift = float(np.clip(_past_stops(ctx, winder, way), -WIND_START_SHIFT, WIND_START_SHIFT))
+        az0 += shift
+        ctx.notes["winding_start_shift"] = shift
 
         def steer(phi: float, h: float) -> None:
             pos, yaw = pose(phi, h)
