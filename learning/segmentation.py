@@ -4,8 +4,10 @@ Cues, each found with a threshold taken from the demonstration itself:
 
 - dwell: every arm still (low-passed tip speed below `STILL_FRACTION` of the robust peak speed
   of the demonstration so far, `_running_peak`) for at least `MIN_DWELL_S`; its edges are the
-  stop and the restart. Two dwells are one when what moves between them is a jolt (shorter
-  than `MERGE_GAP_S`) or a correction (no arm travels `MIN_MOVE_M`);
+  stop and the restart, the restart walked back to where the speed began to rise (no lower
+  than `ONSET_FRACTION` of the still speed: a slow move crosses the still speed late). Two
+  dwells are one when what moves between them is a jolt (shorter than `MERGE_GAP_S`) or a
+  correction (no arm travels `MIN_MOVE_M`);
 - gripper: the jaw opening crossing half-way between its robust closed and open levels (of the
   demonstration so far, `jaw_levels`), with hysteresis; a closing ends a primitive when the
   jaws have closed, an opening starts one;
@@ -17,10 +19,11 @@ Cues, each found with a threshold taken from the demonstration itself:
 Fusion (docs/learning-segmentation.md): the dwell edges and the gripper events (and the
 handoffs, when asked for) make the boundaries. A jaw closing inside a dwell means the stop
 before it belongs to the closing primitive: the stop is dropped and the closed jaws end the
-primitive. A jaw opening inside a dwell starts the next primitive: the restart after it is
-dropped. Force and turn events are
-kept as evidence (`Segmentation.cues`); on the scripted demonstrations they fall inside
-primitives (a pull tightening the thread, a via point), so they are not boundaries on their own.
+primitive. A jaw closing while moving readies the jaws on the way and is no boundary. A jaw
+opening starts the next primitive: inside a dwell, the restart after it is dropped. Force and
+turn events are kept as evidence (`Segmentation.cues`); on the scripted demonstrations they
+fall inside primitives (a pull tightening the thread, a via point), so they are not boundaries
+on their own.
 Boundaries closer than `MIN_PRIMITIVE_S` are merged (non-maximum suppression by cue strength).
 """
 
@@ -55,6 +58,8 @@ MERGE_GAP_S = (
 MIN_MOVE_M = 0.005  # m, a movement between two dwells shorter than this (every arm's path) is a
 # correction inside a primitive (an aim, a servo step, a nudge), not a primitive: about the
 # length of the instrument's jaws
+ONSET_FRACTION = 0.25  # of the still speed: a restart is timed where the speed began to rise,
+# walking back from the still-speed crossing no lower than this (not into a rest's noise)
 MAD_K = 5.0  # robust threshold median + k * MAD for the force and curvature cues
 MAD_TO_SIGMA = 1.4826  # MAD of a normal distribution times this is its standard deviation
 
@@ -291,7 +296,7 @@ def detect_boundaries(
 
     events: list[tuple[float, str]] = []
     for s, e in dwells:
-        t0, t1 = tt[s], tt[min(e, n - 1)]
+        t0, t1 = tt[s], tt[_onset(speed, min(e, n - 1), s, ONSET_FRACTION * threshold_at)]
         inside_closed = closed_t[(closed_t >= t0) & (closed_t <= t1)]
         inside_opened = opened_t[(opened_t >= t0) & (opened_t <= t1)]
         if s > 0 and inside_closed.size == 0:
@@ -303,21 +308,8 @@ def detect_boundaries(
         for c in inside_closed:
             later = inside_opened[inside_opened > c]
             events.append((0.5 * (c + (later[0] if later.size else t1)), "grip_closed"))
-    in_dwell = np.zeros(0, dtype=bool)
-    if dwells.size:
-        in_dwell = np.asarray(
-            [
-                np.any((tt[dwells[:, 0]] <= c) & (c <= tt[np.minimum(dwells[:, 1], n - 1)]))
-                for c in closed_t
-            ],
-            dtype=bool,
-        ).reshape(-1)
-    # Closings while moving, and every opening, are boundaries where they happen.
-    events += [
-        (float(c), "grip_closed")
-        for c, inside in zip(closed_t, in_dwell if in_dwell.size else np.zeros(len(closed_t), bool))
-        if not inside
-    ]
+    # A closing while moving readies the jaws on the way and ends no primitive (a cue only);
+    # every opening is a boundary where it happens.
     events += [(float(o), "grip_open") for o in opened_t]
     if n and not still[0]:
         events.append((tt[0], "restart"))  # moving from the first sample: a primitive starts
@@ -357,6 +349,14 @@ def detect_boundaries(
         speed_threshold=threshold,
         cues=cues,
     )
+
+
+def _onset(speed: np.ndarray, i: int, limit: int, floor: np.ndarray) -> int:
+    """From sample `i` walk back towards `limit` while the speed keeps falling and is above
+    `floor`: where a move that crossed the still level at `i` started to rise."""
+    while i - 1 > limit and speed[i - 1] < speed[i] and speed[i - 1] > floor[i - 1]:
+        i -= 1
+    return i
 
 
 def _inside_state_at_ends(mask: np.ndarray, edge: int) -> np.ndarray:

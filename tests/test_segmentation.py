@@ -166,6 +166,41 @@ def test_gripper_opening_is_a_boundary_and_closing_hold_ends_between_settle_and_
     assert np.any(np.abs(seg.boundaries - 2.0) < 0.15)
 
 
+def test_a_closing_while_moving_is_no_boundary():
+    """Jaws that close while the arm travels (readied on the way, as the knot's wound jaws are
+    on their way to the pad) end no primitive: the boundaries are the move's ends only."""
+    plan = [(0.5, np.zeros(3)), (1.5, np.array([0.04, 0.0, 0.0])), (0.6, np.zeros(3))]
+    t, pos = _smoothstep_path(plan, np.random.default_rng(5))
+    grip = _jaws(t, [(1.0, 0.02)], start=0.55)  # closed from 1.2 s, in mid-move
+    seg = detect_boundaries(t, [pos], grips=[grip])
+    assert np.abs(seg.cues["grip_closed"] - 1.2).min() < 0.02, seg.cues  # seen, as a cue
+    truth = np.array([0.5, 2.0])
+    score = score_boundaries(seg.boundaries, truth)
+    assert (score.true_positives, score.detected) == (2, 2), seg.boundaries
+
+
+def test_a_slow_move_starts_where_its_speed_begins_to_rise():
+    """After a fast move that sets the still speed, a slow move (18 mm in 2.5 s, the knot's
+    strip) crosses that speed about 0.4 s after it starts; its restart is walked back to where
+    the speed began to rise, within the 150 ms tolerance."""
+    plan = [
+        (0.4, np.zeros(3)),
+        (0.8, np.array([0.06, 0.0, 0.0])),
+        (0.6, np.zeros(3)),
+        (2.5, np.array([0.0, 0.018, 0.0])),
+        (0.5, np.zeros(3)),
+    ]
+    t, pos = _smoothstep_path(plan, np.random.default_rng(9))
+    seg = detect_boundaries(t, [pos])
+    slow_start = 1.8
+    restarts = seg.cues["restart"]
+    crossing = restarts[np.argmin(np.abs(restarts - slow_start))]
+    assert crossing - slow_start > 0.25, restarts  # the still-speed crossing is late ...
+    found = seg.boundaries[np.argmin(np.abs(seg.boundaries - slow_start))]
+    assert abs(found - slow_start) < 0.15, seg.boundaries  # ... the boundary is not
+    assert seg.kinds[list(seg.boundaries).index(found)] == "restart"
+
+
 def test_smooth_circle_has_no_boundaries():
     t = np.arange(0.0, 6.0, 1.0 / RATE_HZ)
     pos = 0.03 * np.stack([np.cos(t), np.sin(t), 0.1 * t], axis=1)
