@@ -78,7 +78,8 @@ class Segmentation:
         dwells: (D, 2) start and end times of the dwells, s.
         speed_threshold: the still speed at the end of the demonstration (it is read from the
             demonstration so far), m/s.
-        cues: every cue's event times, s, including those not used as boundaries.
+        cues: every cue's event times, s, including those not used as boundaries (a dwell's
+            stop and restart as the still-speed crossings, before the restart's walk back).
     """
 
     boundaries: np.ndarray
@@ -296,18 +297,19 @@ def detect_boundaries(
 
     events: list[tuple[float, str]] = []
     for s, e in dwells:
-        t0, t1 = tt[s], tt[_onset(speed, min(e, n - 1), s, ONSET_FRACTION * threshold_at)]
+        t0, t1 = tt[s], tt[min(e, n - 1)]
+        started = tt[_onset(speed, min(e, n - 1), s, ONSET_FRACTION * threshold_at)]
         inside_closed = closed_t[(closed_t >= t0) & (closed_t <= t1)]
         inside_opened = opened_t[(opened_t >= t0) & (opened_t <= t1)]
         if s > 0 and inside_closed.size == 0:
             events.append((t0, "stop"))
         if e < n and inside_opened.size == 0:
-            events.append((t1, "restart"))
+            events.append((started, "restart"))
         # The end of the hold after a closing shows in no signal: half-way between the jaws
         # settling and what comes next (an opening in the same dwell, or the restart).
         for c in inside_closed:
             later = inside_opened[inside_opened > c]
-            events.append((0.5 * (c + (later[0] if later.size else t1)), "grip_closed"))
+            events.append((0.5 * (c + (later[0] if later.size else started)), "grip_closed"))
     # A closing while moving readies the jaws on the way and ends no primitive (a cue only);
     # every opening is a boundary where it happens.
     events += [(float(o), "grip_open") for o in opened_t]
