@@ -296,9 +296,11 @@ def detect_boundaries(
     closed_t, opened_t = np.sort(closings), np.sort(openings)
 
     events: list[tuple[float, str]] = []
+    onset_floor = ONSET_FRACTION * threshold_at
     for s, e in dwells:
-        t0, t1 = tt[s], tt[min(e, n - 1)]
-        started = tt[_onset(speed, min(e, n - 1), s, ONSET_FRACTION * threshold_at)]
+        end = min(e, n - 1)
+        t0, t1 = tt[s], tt[end]
+        started = tt[_onset(speed, end, s, onset_floor)]
         inside_closed = closed_t[(closed_t >= t0) & (closed_t <= t1)]
         inside_opened = opened_t[(opened_t >= t0) & (opened_t <= t1)]
         if s > 0 and inside_closed.size == 0:

@@ -40,9 +40,8 @@ def test_the_circle_starts_where_the_roll_joint_stays_off_its_stop(tmp_path: Pat
     t = rec.samples.t
     way = (t > wind["start_s"]) & (t < wind["start_s"] + 1.0)  # to the start, and on
     limited = np.ravel(rec.samples.field("left/limited"))[way]
-    # the start moved on round the circle. Before it did, the left's target was clamped for
-    # 36 % of the first 1.5 s, its tip came within 1.8 mm of the wound jaws' and it hit them
-    # at 5.2 N
+    # the start moved on round the circle. Before it did (commit 53baaed), the left's target
+    # was clamped for 46 % of this second and the tips came within 3.6 mm, at up to 0.67 N
     assert 0.3 < result.metrics["start_shift_rad"] <= p.WIND_START_SHIFT
     assert limited.mean() < 0.02
     tips = rec.samples.field("left/tip_pos")[way] - rec.samples.field("right/tip_pos")[way]

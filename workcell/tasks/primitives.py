@@ -43,9 +43,9 @@ WIND_TAKE_RADIUS = 0.15  # of the radius, at most, it widens or narrows by
 WIND_TAKE_HEIGHT = 0.0015  # m, at most, it rises or sinks by
 WIND_ROLL_MARGIN = 0.1  # rad the winder's roll joint keeps from its stops on the way to the
 #   circle's start. A target past a stop is clamped, which swings the tip millimetres off its
-#   path: knot1 seed 8's came within 1.8 mm of the wound jaws and hit them at 5.2 N. 10 of
-#   knot1's 20 seeds were clamped in their winding's first second (none of knot2's). So the
-#   circle starts where the wrist allows
+#   path: knot1 seed 8's was clamped for 46 % of its winding's first second, the tips 3.6 mm
+#   apart across the pad. 9 of knot1's 20 seeds were clamped in their winding's first second
+#   (none of knot2's). So the circle starts where the wrist allows
 WIND_START_SHIFT = 1.2  # rad the circle's start moves by at most for that
 
 
@@ -276,6 +276,8 @@ def wind(
             pos = np.array([cx + r * np.cos(phi), cy + r * np.sin(phi), h])
             return pos, az0 + np.pi + lead + kappa * (phi - az0)
 
+        # whole turns between the grasp's yaw and the circle's: read at the unshifted start and
+        # kept, so that the shift below takes exactly the overshoot off the roll
         offset = 2 * np.pi * round((pose(az0, h0)[1] - grasp_yaw) / (2 * np.pi))
         # start where the wrist allows: if the roll would pass its stop on the way to the
         # circle's start, the circle starts later (or earlier) by as much
