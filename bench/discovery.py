@@ -28,7 +28,10 @@ them, else its phases (`workcell.demo.scripted_primitives`); "phase" below means
 The issue's bars (10 training demos per task): every phase matched, ARI >= 0.7, coverage >= 0.9.
 Defaults are a quick run (`--train 4 --test 1`); knot demos take about 30 s of wall time each
 to generate, so `--generate --train 10 --test 2` on all four tasks takes about 15 minutes.
-Usage: python bench/discovery.py [--demos DIR] [--train 4] [--test 1]
+Folds (`--folds K`): fold 0 is the split above; fold f > 0 holds out the f-th block of `--test`
+seeds from the start and learns from the other `--train`; the final figures pool every fold's
+held-out demonstrations (with 10 + 2 and K = 6, each of the 12 seeds per task is held out once).
+Usage: python bench/discovery.py [--demos DIR] [--train 4] [--test 1] [--folds K]
        [--tasks handover,handover_back,knot1,knot2] [--generate]
 """
 
@@ -163,7 +166,16 @@ def main() -> None:
     parser.add_argument("--test", type=int, default=1, help="held-out demos per task")
     parser.add_argument("--tasks", default="handover,handover_back,knot1,knot2")
     parser.add_argument("--generate", action="store_true", help="run the scripted demos first")
+    parser.add_argument(
+        "--folds",
+        type=int,
+        default=1,
+        help="1: hold out the seeds after --train; K > 1 also holds out the first K - 1 blocks "
+        "of --test seeds in turn (needs (K - 1) x test <= train) and pools all held-out demos",
+    )
     args = parser.parse_args()
+    if args.folds < 1 or (args.folds - 1) * args.test > args.train:
+        raise SystemExit(f"error: --folds {args.folds} needs (folds - 1) x test <= train")
     tasks = args.tasks.split(",")
     seeds = list(range(args.train + args.test))
     if args.generate:
@@ -179,31 +191,23 @@ def main() -> None:
     for task, fs in files.items():
         if len(fs) < len(seeds):
             raise SystemExit(f"error: {args.demos} holds {len(fs)} {task} demos, need {len(seeds)}")
-    lib = Library()
-    t0 = time.perf_counter()
-    for k in range(args.train):
-        for task in tasks:
-            lib.learn(demonstration(files[task][k]))
-    learn_s = time.perf_counter() - t0
-    print(
-        f"learned {args.train * len(tasks)} demos in {learn_s:.1f} s: "
-        f"{len(lib.primitives)} primitives"
-    )
-    figures: dict[str, Any] = {"train_per_task": args.train, "test_per_task": args.test}
-    every: list[dict[str, Any]] = []
+    figures: dict[str, Any] = {
+        "train_per_task": args.train,
+        "test_per_task": args.test,
+        "folds": args.folds,
+    }
+    every: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    primitives, learn_s = [], []
+    for fold in range(args.folds):
+        rows, n_primitives, seconds = _run_fold(files, args.train, args.test, fold)
+        primitives.append(n_primitives)
+        learn_s.append(seconds)
+        for task, task_rows in rows.items():
+            every[task] += task_rows
+        if args.folds > 1:
+            print(f"fold {fold}: {json.dumps(_summary([r for v in rows.values() for r in v]))}")
     for task in tasks:
-        rows = [evaluate(lib, f) for f in files[task][args.train :]]
-        for f, r in zip(files[task][args.train :], rows, strict=True):
-            missed = [name for name, ok in r["phases"] if not ok]
-            print(
-                f"{f.name:28s} phases {len(r['phases']) - len(missed)}/{len(r['phases'])} matched  "
-                f"ARI {r['ari']:.3f} (baseline {r['ari_baseline']:.3f})  "
-                f"coverage {r['coverage']:.3f} "
-                f"({r['coverage_of_segmented']:.3f} of moving)  known segments "
-                f"{r['known_segments']}/{r['segments']}  missed: {', '.join(missed) or '-'}"
-            )
-        every += rows
-        summary = _summary(rows)
+        summary = _summary(every[task])
         print(
             f"task {task:14s} phases matched {summary['phase_matched_fraction']:.3f} "
             f"({summary['phase_matched_by_motions_fraction']:.3f} by motions)  "
@@ -211,7 +215,7 @@ def main() -> None:
             f"coverage {summary['coverage_mean']:.3f}"
         )
         figures.update({f"{task}_{k}": v for k, v in summary.items()})
-    overall = _summary(every)
+    overall = _summary([r for task in tasks for r in every[task]])
     print(
         f"overall             phases matched {overall['phase_matched_fraction']:.3f} "
         f"({overall['phase_matched_by_motions_fraction']:.3f} by motions)  "
@@ -220,8 +224,45 @@ def main() -> None:
         f"({overall['coverage_of_segmented_mean']:.3f} of moving)"
     )
     figures.update(overall)
-    figures.update(primitives=len(lib.primitives), learn_s=round(learn_s, 2))
+    figures.update(
+        primitives=round(float(np.mean(primitives)), 1), learn_s=round(float(np.mean(learn_s)), 2)
+    )
     print(json.dumps(figures))
+
+
+def _run_fold(
+    files: dict[str, list[Path]], n_train: int, n_test: int, fold: int
+) -> tuple[dict[str, list[dict[str, Any]]], int, float]:
+    """Learn a library from one fold's training demos and evaluate its held-out ones: rows
+    per task, the number of primitives learned and the learning time, s. Fold 0 holds out the
+    `n_test` seeds after the first `n_train`; fold f > 0 the f-th block of `n_test` seeds
+    from the start. Training demos are interleaved by seed."""
+    pool = n_train + n_test
+    block = range(n_train, pool) if fold == 0 else range((fold - 1) * n_test, fold * n_test)
+    keep = [i for i in range(pool) if i not in block]
+    lib = Library()
+    t0 = time.perf_counter()
+    for k in keep:
+        for fs in files.values():
+            lib.learn(demonstration(fs[k]))
+    learn_s = time.perf_counter() - t0
+    print(
+        f"fold {fold}: learned {len(keep) * len(files)} demos in {learn_s:.1f} s: "
+        f"{len(lib.primitives)} primitives; held out seeds {list(block)}"
+    )
+    rows: dict[str, list[dict[str, Any]]] = {}
+    for task, fs in files.items():
+        rows[task] = [evaluate(lib, fs[i]) for i in block]
+        for i, r in zip(block, rows[task], strict=True):
+            missed = [name for name, ok in r["phases"] if not ok]
+            print(
+                f"{fs[i].name:28s} phases {len(r['phases']) - len(missed)}/{len(r['phases'])} "
+                f"matched  ARI {r['ari']:.3f} (baseline {r['ari_baseline']:.3f})  "
+                f"coverage {r['coverage']:.3f} "
+                f"({r['coverage_of_segmented']:.3f} of moving)  known segments "
+                f"{r['known_segments']}/{r['segments']}  missed: {', '.join(missed) or '-'}"
+            )
+    return rows, len(lib.primitives), learn_s
 
 
 def _summary(rows: list[dict[str, Any]]) -> dict[str, float]:

@@ -39,7 +39,14 @@ stripped). The scripted labels of the unstripped recordings are read here, for e
   difference); beside it the share first sure 0-`LAG_BAR_S` after that first difference, and
   the share unambiguous (and staying so, for the right skill) 0-`LAG_BAR_S` after it.
 
-Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4]
+Folds (`--folds K`): fold 0 is the split above; fold f > 0 holds out the f-th block of `--test`
+seeds from the start (seeds 0-3, then 4-7 for 8 + 4) and learns from the other `--train`, so
+with K = 3 every one of the first 12 seeds per task is held out once. Each fold's figures are
+printed, and the final JSON pools the held-out demonstrations of all folds (48 instead of 16:
+one demonstration moves a figure by 2 points instead of 6). `--save`/`--load LIB` keep fold f
+beside LIB as LIB-foldF.
+
+Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4] [--folds K]
        [--tasks handover,handover_back,knot1,knot2] [--save LIB | --load LIB]
        [--evidence-weight W]
 """
@@ -250,89 +257,110 @@ def evaluate(
     return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--demos", type=Path, default=Path("/work/corpus"))
-    parser.add_argument("--train", type=int, default=8, help="training demos per task")
-    parser.add_argument("--test", type=int, default=4, help="held-out demos per task")
-    parser.add_argument("--tasks", default=",".join(TASKS))
-    parser.add_argument("--save", type=Path, help="write the library and its model here")
-    parser.add_argument("--load", type=Path, help="use this library and model (from --save)")
-    parser.add_argument(
-        "--evidence-weight",
-        type=float,
-        default=EVIDENCE_WEIGHT,
-        help="weight of the skill filters' log-likelihoods (learning/hmm/streaming.py)",
+def fold_split(
+    files: dict[str, list[Path]], n_train: int, n_test: int, fold: int
+) -> tuple[list[Path], list[Path]]:
+    """(training, held-out) recordings of one fold: fold 0 holds out the `n_test` demos after
+    the first `n_train` of every task (the issue's split); fold f > 0 holds out the f-th block
+    of `n_test` from the start, and trains on the other `n_train`. Training demos are
+    interleaved by seed, as `Library.learn` sees them in a session."""
+    pool = n_train + n_test
+    block = range(n_train, pool) if fold == 0 else range((fold - 1) * n_test, fold * n_test)
+    keep = [i for i in range(pool) if i not in block]
+    train = [fs[i] for i in keep for fs in files.values()]
+    test = [fs[i] for fs in files.values() for i in block]
+    return train, test
+
+
+def task_of(path: Path) -> str:
+    """The task of a recording named TASK_seedNNNN.mcap."""
+    return path.name.split("_seed", 1)[0]
+
+
+def fold_path(lib_path: Path, fold: int) -> Path:
+    """Where fold `fold`'s library is saved: LIB itself for fold 0, LIB-foldF otherwise."""
+    return (
+        lib_path
+        if fold == 0
+        else lib_path.with_name(f"{lib_path.stem}-fold{fold}{lib_path.suffix}")
     )
-    args = parser.parse_args()
-    tasks = args.tasks.split(",")
-    files = {k: sorted(args.demos.glob(f"{k}_seed*.mcap")) for k in tasks}
-    for k, fs in files.items():
-        if len(fs) < args.train + args.test:
-            raise SystemExit(f"error: {args.demos} holds {len(fs)} {k} demos, need more")
+
+
+def run_fold(
+    args: argparse.Namespace, files: dict[str, list[Path]], fold: int
+) -> tuple[list[dict[str, Any]], float]:
+    """Learn one fold's training demos (or load them) and evaluate its held-out ones: the
+    held-out rows and the learning time, s."""
+    train, test = fold_split(files, args.train, args.test, fold)
     lib, model = Library(), HierarchicalModel()
-    train = [files[k][i] for i in range(args.train) for k in tasks]
     t0 = time.perf_counter()
     if args.load:
-        lib, model = load_library(args.load), store.load(store.model_path(args.load))
+        path = fold_path(args.load, fold)
+        lib, model = load_library(path), store.load(store.model_path(path))
         if list(model.demos) != [p.name for p in train]:
-            raise SystemExit(f"error: {args.load} was not learned from these training demos")
+            raise SystemExit(f"error: {path} was not learned from these training demos")
     else:
         for path in train:
             model.learn(demonstration(path), lib)
     learn_s = time.perf_counter() - t0
     print(
-        f"learned {len(train)} demos in {learn_s:.1f} s: {len(lib.primitives)} primitives, "
-        f"{len(model.characters)} character HMMs "
+        f"fold {fold}: learned {len(train)} demos in {learn_s:.1f} s: {len(lib.primitives)} "
+        f"primitives, {len(model.characters)} character HMMs "
         f"({np.mean([c.n_states for c in model.characters.values()]):.1f} states on average), "
-        f"{len(model.dictionary.entries())} dictionary entries"
+        f"{len(model.dictionary.entries())} dictionary entries; held out "
+        f"{', '.join(sorted({p.name.split('_seed')[1][:4] for p in test}))}"
     )
     if args.save:
-        save_library(lib, args.save)
-        store.save(model, store.model_path(args.save))
+        path = fold_path(args.save, fold)
+        save_library(lib, path)
+        store.save(model, store.model_path(path))
     phases_of = phase_map(model, train)
     knot1_wind = float(
         np.mean(
             [
                 ph["end_s"] - ph["start_s"]
-                for p in files.get("knot1", [])[: args.train]
+                for p in train
+                if task_of(p) == "knot1"
                 for ph in load_recording(p).metadata.labels["phases"]
                 if ph["name"] == "wind"
             ]
+            or [0.0]
         )
     )
     rows = []
-    for k in tasks:
-        for path in files[k][args.train : args.train + args.test]:
-            row = evaluate(
-                lib, model, path, phases_of, knot1_wind, evidence_weight=args.evidence_weight
+    for path in test:
+        row = evaluate(
+            lib, model, path, phases_of, knot1_wind, evidence_weight=args.evidence_weight
+        )
+        row["fold"] = fold
+        rows.append(row)
+        knot = ""
+        if "divergence_s" in row:
+            fmt = lambda v: "never" if v is None else f"{v:.2f}"  # noqa: E731
+            knot = (
+                f"  diverge {row['divergence_s']:.2f} s ({row['divergence_kind']}; wind "
+                f"from {row['wind_start_s']:.2f} s), unambiguous "
+                f"{fmt(row['unambiguous_at_s'])} s (lag {fmt(row['lag_s'])}), first sure "
+                f"{fmt(row['first_sure_s'])} s (any skill {fmt(row['first_sure_any_s'])} s), "
+                f"identical until "
+                f"{fmt(row['first_difference_s'])} s"
             )
-            rows.append(row)
-            knot = ""
-            if "divergence_s" in row:
-                fmt = lambda v: "never" if v is None else f"{v:.2f}"  # noqa: E731
-                knot = (
-                    f"  diverge {row['divergence_s']:.2f} s ({row['divergence_kind']}; wind "
-                    f"from {row['wind_start_s']:.2f} s), unambiguous "
-                    f"{fmt(row['unambiguous_at_s'])} s (lag {fmt(row['lag_s'])}), first sure "
-                    f"{fmt(row['first_sure_s'])} s (any skill {fmt(row['first_sure_any_s'])} s), "
-                    f"identical until "
-                    f"{fmt(row['first_difference_s'])} s"
-                )
-            print(
-                f"{row['name']:28s} primitives {row['right']}/{row['ref_segments']} "
-                f"(isolated {row['right_isolated']}; motions {row['right_motions']}/"
-                f"{row['motions']}, isolated {row['right_motions_isolated']})  phases "
-                f"{row['phase_hits'] / max(row['phase_total'], 1):.3f}  best {row['best']} "
-                f"{row['best_p']:.3f}  {row['wall_s']:.1f} s{knot}"
-            )
+        print(
+            f"{row['name']:28s} primitives {row['right']}/{row['ref_segments']} "
+            f"(isolated {row['right_isolated']}; motions {row['right_motions']}/"
+            f"{row['motions']}, isolated {row['right_motions_isolated']})  phases "
+            f"{row['phase_hits'] / max(row['phase_total'], 1):.3f}  best {row['best']} "
+            f"{row['best_p']:.3f}  {row['wall_s']:.1f} s{knot}"
+        )
+    return rows, learn_s
+
+
+def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The bench's figures over held-out rows (one fold's, or all folds' pooled)."""
     ref = sum(r["ref_segments"] for r in rows)
     knots = [r for r in rows if "lag_s" in r]
     lags = [r["lag_s"] for r in knots if r["lag_s"] is not None]
-    figures = {
-        "train_per_task": args.train,
-        "evidence_weight": args.evidence_weight,
-        "test_per_task": args.test,
+    return {
         "primitive_accuracy_library_pct": round(100 * sum(r["right"] for r in rows) / ref, 1),
         "primitive_accuracy_isolated_pct": round(
             100 * sum(r["right_isolated"] for r in rows) / ref, 1
@@ -377,10 +405,56 @@ def main() -> None:
         ),
         "knot_lag_median_s": round(float(np.median(lags)), 2) if lags else None,
         "knot_never_unambiguous": sum(r["lag_s"] is None for r in knots),
-        "learn_s": round(learn_s, 1),
         "recognize_s_per_demo_s": round(
             sum(r["wall_s"] for r in rows) / sum(r["duration_s"] for r in rows), 3
         ),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--demos", type=Path, default=Path("/work/corpus"))
+    parser.add_argument("--train", type=int, default=8, help="training demos per task")
+    parser.add_argument("--test", type=int, default=4, help="held-out demos per task")
+    parser.add_argument(
+        "--folds",
+        type=int,
+        default=1,
+        help="1: the issue's split; K > 1 also holds out the first K - 1 blocks of --test "
+        "seeds in turn (needs K - 1 <= train / test) and pools all held-out demos",
+    )
+    parser.add_argument("--tasks", default=",".join(TASKS))
+    parser.add_argument("--save", type=Path, help="write the library and its model here")
+    parser.add_argument("--load", type=Path, help="use this library and model (from --save)")
+    parser.add_argument(
+        "--evidence-weight",
+        type=float,
+        default=EVIDENCE_WEIGHT,
+        help="weight of the skill filters' log-likelihoods (learning/hmm/streaming.py)",
+    )
+    args = parser.parse_args()
+    if args.folds < 1 or (args.folds - 1) * args.test > args.train:
+        raise SystemExit(f"error: --folds {args.folds} needs (folds - 1) x test <= train")
+    tasks = args.tasks.split(",")
+    files = {k: sorted(args.demos.glob(f"{k}_seed*.mcap")) for k in tasks}
+    for k, fs in files.items():
+        if len(fs) < args.train + args.test:
+            raise SystemExit(f"error: {args.demos} holds {len(fs)} {k} demos, need more")
+    rows: list[dict[str, Any]] = []
+    learn_s: list[float] = []
+    for fold in range(args.folds):
+        fold_rows, seconds = run_fold(args, files, fold)
+        rows += fold_rows
+        learn_s.append(seconds)
+        if args.folds > 1:
+            print(f"fold {fold}: {json.dumps(summary(fold_rows))}")
+    figures = {
+        "train_per_task": args.train,
+        "evidence_weight": args.evidence_weight,
+        "test_per_task": args.test,
+        "folds": args.folds,
+        **summary(rows),
+        "learn_s": round(float(np.mean(learn_s)), 1),
     }
     print(json.dumps(figures))
 
