@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
+from folds import fold_seeds, max_folds
 
 from learning.library import Demonstration, Library
 from ui.learn_command import demonstration
@@ -174,8 +175,11 @@ def main() -> None:
         "of --test seeds in turn (needs (K - 1) x test <= train) and pools all held-out demos",
     )
     args = parser.parse_args()
-    if args.folds < 1 or (args.folds - 1) * args.test > args.train:
-        raise SystemExit(f"error: --folds {args.folds} needs (folds - 1) x test <= train")
+    if not 1 <= args.folds <= max_folds(args.train, args.test):
+        raise SystemExit(
+            f"error: --folds {args.folds}: {args.train} + {args.test} seeds allow 1 to "
+            f"{max_folds(args.train, args.test)}"
+        )
     tasks = args.tasks.split(",")
     seeds = list(range(args.train + args.test))
     if args.generate:
@@ -233,13 +237,10 @@ def main() -> None:
 def _run_fold(
     files: dict[str, list[Path]], n_train: int, n_test: int, fold: int
 ) -> tuple[dict[str, list[dict[str, Any]]], int, float]:
-    """Learn a library from one fold's training demos and evaluate its held-out ones: rows
-    per task, the number of primitives learned and the learning time, s. Fold 0 holds out the
-    `n_test` seeds after the first `n_train`; fold f > 0 the f-th block of `n_test` seeds
-    from the start. Training demos are interleaved by seed."""
-    pool = n_train + n_test
-    block = range(n_train, pool) if fold == 0 else range((fold - 1) * n_test, fold * n_test)
-    keep = [i for i in range(pool) if i not in block]
+    """Learn a library from one fold's training demos (`bench/folds.py`, interleaved by seed)
+    and evaluate its held-out ones: rows per task, the number of primitives learned and the
+    learning time, s."""
+    keep, block = fold_seeds(n_train, n_test, fold)
     lib = Library()
     t0 = time.perf_counter()
     for k in keep:

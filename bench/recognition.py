@@ -61,6 +61,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from folds import fold_seeds, max_folds
 
 from learning.hmm import store
 from learning.hmm.character import recognize_isolated
@@ -260,15 +261,11 @@ def evaluate(
 def fold_split(
     files: dict[str, list[Path]], n_train: int, n_test: int, fold: int
 ) -> tuple[list[Path], list[Path]]:
-    """(training, held-out) recordings of one fold: fold 0 holds out the `n_test` demos after
-    the first `n_train` of every task (the issue's split); fold f > 0 holds out the f-th block
-    of `n_test` from the start, and trains on the other `n_train`. Training demos are
+    """(training, held-out) recordings of one fold (`bench/folds.py`). Training demos are
     interleaved by seed, as `Library.learn` sees them in a session."""
-    pool = n_train + n_test
-    block = range(n_train, pool) if fold == 0 else range((fold - 1) * n_test, fold * n_test)
-    keep = [i for i in range(pool) if i not in block]
+    keep, held = fold_seeds(n_train, n_test, fold)
     train = [fs[i] for i in keep for fs in files.values()]
-    test = [fs[i] for fs in files.values() for i in block]
+    test = [fs[i] for fs in files.values() for i in held]
     return train, test
 
 
@@ -433,8 +430,11 @@ def main() -> None:
         help="weight of the skill filters' log-likelihoods (learning/hmm/streaming.py)",
     )
     args = parser.parse_args()
-    if args.folds < 1 or (args.folds - 1) * args.test > args.train:
-        raise SystemExit(f"error: --folds {args.folds} needs (folds - 1) x test <= train")
+    if not 1 <= args.folds <= max_folds(args.train, args.test):
+        raise SystemExit(
+            f"error: --folds {args.folds}: {args.train} + {args.test} seeds allow 1 to "
+            f"{max_folds(args.train, args.test)}"
+        )
     tasks = args.tasks.split(",")
     files = {k: sorted(args.demos.glob(f"{k}_seed*.mcap")) for k in tasks}
     for k, fs in files.items():

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from learning.hmm.character import fit_character, recognize_isolated
+from learning.hmm.features import FEATURE_NAMES
 
 F = 8
 
@@ -84,3 +87,20 @@ def test_the_first_state_lasts_as_long_as_in_the_instances():
     geometric = np.log(1 / mean) + 79 * np.log(1 - 1 / mean)  # P(80) with that mean
     assert stay[79] < geometric - 10.0
     assert int(np.argmax(stay)) + 1 > 6  # the likeliest stay is not one observation
+
+
+def test_a_long_motion_starts_in_its_onset():
+    """The left arm's winds of six knot2 training demonstrations (seeds 2-7, 291-329
+    observations each, as the library cut them; `tests/data/knot2_wind_observations.npz`). They
+    start slowly: the log-speed feature averages -0.60 over their first 5 observations and 0.92
+    over the whole. Started on equal eighths, the first state was a fast one (log-speed 1.46)
+    and the slow start that knot1's and knot2's winds share was explained by knot1's wind alone
+    (docs/learning-recognition.md). Its first state now starts on the first 0.3 s."""
+    data = np.load(Path(__file__).resolve().parent / "data" / "knot2_wind_observations.npz")
+    seqs = [data[k].astype(np.float64) for k in sorted(data.files)]
+    speed = FEATURE_NAMES.index("log_speed")
+    assert np.mean([x[:5, speed].mean() for x in seqs]) < 0.0
+    assert np.mean([x[:, speed].mean() for x in seqs]) > 0.5
+    c = fit_character("wind", seqs)
+    assert c.n_states >= 3
+    assert c.means[0, speed] < 0.5

@@ -4,9 +4,12 @@ A character model is fitted with hmmlearn's `GaussianHMM` (diagonal covariances)
 standardized observation sequences of the primitive's instances. Left-to-right topology: the
 start probability is [1, 0, ...] and is not re-estimated; the transition matrix starts upper
 bidiagonal (stay or step to the next state), and Baum-Welch keeps its zeros at zero. Means and
-variances start from equal time slices of the instances, so state k models the k-th part of the
-motion. The number of states is the candidate of `state_candidates` with the lowest BIC
-(-2 log L + p log T, p the free parameters, T the observations).
+variances start from time slices of the instances, so state k models the k-th part of the
+motion: the first state from each instance's start, 1 / n of it but at most `ONSET_OBS`
+observations (0.3 s), the others from equal slices of the rest. An eighth of a 6 s wind is
+mostly fast, and Baum-Welch kept such a first state fast. The number of states is the
+candidate of `state_candidates` with the lowest BIC (-2 log L + p log T, p the free
+parameters, T the observations).
 
 The last state leaves the primitive with `exit_prob` per observation, 1 / the mean number of
 observations the instances spend in it (Viterbi), which the continuous decoder needs.
@@ -42,6 +45,7 @@ FIT_ITER = 25  # Baum-Welch iterations
 FIT_TOL = 1e-3  # convergence on log-likelihood
 SEED = 0
 LOG_LENGTH_FLOOR = 0.15  # std of log length for a primitive seen once or always alike
+ONSET_OBS = 15  # observations (0.3 s): the first state starts on at most this much of each start
 MAX_FIRST_COPIES = 6  # copies of the first state at most (each adds a state to every composite)
 
 
@@ -137,11 +141,18 @@ def state_candidates(lengths: Sequence[int]) -> list[int]:
 
 
 def _initial(seqs: Sequence[np.ndarray], n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Left-to-right start: equal time slices of every instance give each state's data."""
+    """Left-to-right start: the first state's data is each instance's start (1 / n of it, at
+    most `ONSET_OBS` observations), the other states' equal time slices of the rest, so state
+    k models the k-th part of the motion and the first one its start from rest."""
     parts: list[list[np.ndarray]] = [[] for _ in range(n)]
     for x in seqs:
-        for k, chunk in enumerate(np.array_split(x, n)):
-            parts[k].append(chunk)
+        if n == 1:
+            parts[0].append(x)
+            continue
+        head = max(1, min(ONSET_OBS, len(x) // n))
+        parts[0].append(x[:head])
+        for k, chunk in enumerate(np.array_split(x[head:], n - 1)):
+            parts[k + 1].append(chunk)
     means = np.array([np.concatenate(p).mean(axis=0) for p in parts])
     variances = np.array([np.concatenate(p).var(axis=0) for p in parts]) + MIN_VAR
     mean_len = float(np.mean([len(x) for x in seqs]))
