@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-from folds import fold_seeds, max_folds
+from folds import add_folds_option, check_folds, fold_seeds
 
 from learning.library import Demonstration, Library
 from ui.learn_command import demonstration
@@ -167,19 +167,9 @@ def main() -> None:
     parser.add_argument("--test", type=int, default=1, help="held-out demos per task")
     parser.add_argument("--tasks", default="handover,handover_back,knot1,knot2")
     parser.add_argument("--generate", action="store_true", help="run the scripted demos first")
-    parser.add_argument(
-        "--folds",
-        type=int,
-        default=1,
-        help="1: hold out the seeds after --train; K > 1 also holds out the first K - 1 blocks "
-        "of --test seeds in turn (needs (K - 1) x test <= train) and pools all held-out demos",
-    )
+    add_folds_option(parser)
     args = parser.parse_args()
-    if not 1 <= args.folds <= max_folds(args.train, args.test):
-        raise SystemExit(
-            f"error: --folds {args.folds}: {args.train} + {args.test} seeds allow 1 to "
-            f"{max_folds(args.train, args.test)}"
-        )
+    check_folds(args.folds, args.train, args.test)
     tasks = args.tasks.split(",")
     seeds = list(range(args.train + args.test))
     if args.generate:

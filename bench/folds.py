@@ -9,6 +9,8 @@ train / test hold out every seed exactly once.
 
 from __future__ import annotations
 
+import argparse
+
 
 def max_folds(n_train: int, n_test: int) -> int:
     """How many folds the seeds allow (each holding out a different block)."""
@@ -32,3 +34,23 @@ def fold_seeds(n_train: int, n_test: int, fold: int) -> tuple[list[int], list[in
     start = n_train if fold == 0 else (fold - 1) * n_test
     held = list(range(start, start + n_test))
     return [i for i in range(pool) if i not in held], held
+
+
+def add_folds_option(parser: argparse.ArgumentParser) -> None:
+    """The benchmarks' `--folds K` option (1, the default: the issue's split alone)."""
+    parser.add_argument(
+        "--folds",
+        type=int,
+        default=1,
+        help="1: the issue's split; K > 1 also holds out the first K - 1 blocks of --test "
+        "seeds in turn and pools all held-out demos (at most 1 + train // test)",
+    )
+
+
+def check_folds(folds: int, n_train: int, n_test: int) -> None:
+    """Exit with a message naming the allowed range if `folds` does not fit the seeds."""
+    if not 1 <= folds <= max_folds(n_train, n_test):
+        raise SystemExit(
+            f"error: --folds {folds}: {n_train} + {n_test} seeds allow 1 to "
+            f"{max_folds(n_train, n_test)}"
+        )

@@ -61,7 +61,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from folds import fold_seeds, max_folds
+from folds import add_folds_option, check_folds, fold_seeds
 
 from learning.hmm import store
 from learning.hmm.character import recognize_isolated
@@ -413,13 +413,7 @@ def main() -> None:
     parser.add_argument("--demos", type=Path, default=Path("/work/corpus"))
     parser.add_argument("--train", type=int, default=8, help="training demos per task")
     parser.add_argument("--test", type=int, default=4, help="held-out demos per task")
-    parser.add_argument(
-        "--folds",
-        type=int,
-        default=1,
-        help="1: the issue's split; K > 1 also holds out the first K - 1 blocks of --test "
-        "seeds in turn (needs K - 1 <= train / test) and pools all held-out demos",
-    )
+    add_folds_option(parser)
     parser.add_argument("--tasks", default=",".join(TASKS))
     parser.add_argument("--save", type=Path, help="write the library and its model here")
     parser.add_argument("--load", type=Path, help="use this library and model (from --save)")
@@ -430,11 +424,7 @@ def main() -> None:
         help="weight of the skill filters' log-likelihoods (learning/hmm/streaming.py)",
     )
     args = parser.parse_args()
-    if not 1 <= args.folds <= max_folds(args.train, args.test):
-        raise SystemExit(
-            f"error: --folds {args.folds}: {args.train} + {args.test} seeds allow 1 to "
-            f"{max_folds(args.train, args.test)}"
-        )
+    check_folds(args.folds, args.train, args.test)
     tasks = args.tasks.split(",")
     files = {k: sorted(args.demos.glob(f"{k}_seed*.mcap")) for k in tasks}
     for k, fs in files.items():

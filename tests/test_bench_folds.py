@@ -40,3 +40,9 @@ def test_fold_zero_is_the_issues_split():
 def test_a_fold_the_seeds_do_not_allow_is_refused(n_train: int, n_test: int, fold: int):
     with pytest.raises(ValueError, match="fold|seed"):
         folds.fold_seeds(n_train, n_test, fold)
+
+
+def test_a_folds_option_the_seeds_do_not_allow_names_the_range():
+    folds.check_folds(3, 8, 4)  # allowed: returns
+    with pytest.raises(SystemExit, match="8 \\+ 4 seeds allow 1 to 3"):
+        folds.check_folds(4, 8, 4)
