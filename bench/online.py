@@ -113,9 +113,9 @@ def main() -> None:
         ref = models[key].score(x)
         worst_rel = max(worst_rel, abs(f.log_likelihood() - ref) / abs(ref))
     # The entry models (stacked in one sparse filter per arm): each entry against hmmlearn.
-    # hmmlearn has no per-observation emission penalty, so this check streams the samples
-    # again with the still penalty off (`StreamingRecognizer(still_penalty=0)`).
-    plain = StreamingRecognizer(model, still_penalty=0.0)
+    # hmmlearn has no per-observation emission penalty nor a time band, so this check streams
+    # the samples again with the still penalty (and with it the still cap) and the band off.
+    plain = StreamingRecognizer(model, still_penalty=0.0, time_band=False)
     for s in samples:
         plain.push(s)
     worst_entry = 0.0

@@ -48,7 +48,7 @@ beside LIB as LIB-foldF.
 
 Usage: python bench/recognition.py [--demos /work/corpus] [--train 8] [--test 4] [--folds K]
        [--tasks handover,handover_back,knot1,knot2] [--save LIB | --load LIB]
-       [--evidence-weight W]
+       [--evidence-weight W] [--no-still-cap] [--no-time-band]
 """
 
 from __future__ import annotations
@@ -172,12 +172,16 @@ def evaluate(
     knot1_wind: float,
     *,
     evidence_weight: float = EVIDENCE_WEIGHT,
+    still_cap: bool = True,
+    time_band: bool = True,
 ) -> dict[str, Any]:
     """Figures of one held-out recording."""
     labels = load_recording(path).metadata.labels  # evaluation only
     demo = demonstration(path)  # labels stripped
     t0 = time.perf_counter()
-    r = recognize(model, demo, evidence_weight=evidence_weight)
+    r = recognize(
+        model, demo, evidence_weight=evidence_weight, still_cap=still_cap, time_band=time_band
+    )
     wall = time.perf_counter() - t0
     spans: dict[str, list] = defaultdict(list)
     for p in r.primitives:
@@ -327,7 +331,14 @@ def run_fold(
     rows = []
     for path in test:
         row = evaluate(
-            lib, model, path, phases_of, knot1_wind, evidence_weight=args.evidence_weight
+            lib,
+            model,
+            path,
+            phases_of,
+            knot1_wind,
+            evidence_weight=args.evidence_weight,
+            still_cap=not args.no_still_cap,
+            time_band=not args.no_time_band,
         )
         row["fold"] = fold
         rows.append(row)
@@ -423,6 +434,16 @@ def main() -> None:
         default=EVIDENCE_WEIGHT,
         help="weight of the skill filters' log-likelihoods (learning/hmm/streaming.py)",
     )
+    parser.add_argument(
+        "--no-still-cap",
+        action="store_true",
+        help="let a motion's onset explain a still arm better than a hold (streaming.py)",
+    )
+    parser.add_argument(
+        "--no-time-band",
+        action="store_true",
+        help="let the entry models reach any unit at any time (learning/hmm/entries.py)",
+    )
     args = parser.parse_args()
     check_folds(args.folds, args.train, args.test)
     tasks = args.tasks.split(",")
@@ -441,6 +462,8 @@ def main() -> None:
     figures = {
         "train_per_task": args.train,
         "evidence_weight": args.evidence_weight,
+        "still_cap": not args.no_still_cap,
+        "time_band": not args.no_time_band,
         "test_per_task": args.test,
         "folds": args.folds,
         **summary(rows),

@@ -11,6 +11,7 @@ from learning.hmm.composite import EmissionTable
 from learning.hmm.entries import build_entry_bank
 from learning.hmm.features import OBS_STEP
 from learning.hmm.forward import ForwardFilter, logsumexp
+from learning.hmm.model import HierarchicalModel
 from learning.hmm.streaming import StillTracker, still_at_observations
 from learning.hmm.words import REST, Run
 
@@ -161,3 +162,160 @@ def test_still_tracker_streams_what_the_batch_reads_and_means_still():
     turned[500:] = [np.cos(0.15), 0.0, 0.0, np.sin(0.15)]
     turn_seen = still_at_observations(np.zeros((n, 3)), turned, n_obs)
     assert not turn_seen[50:59].any() and turn_seen[59:].all()  # windows holding the turn
+
+
+def _sharp_still_character() -> CharacterHMM:
+    """A motion's still first state, fitted in one context: sharper than the hold p1 at the
+    same place (variance 0.05 against 0.25)."""
+    return CharacterHMM(
+        name="p5",
+        startprob=np.ones(1),
+        transmat=np.ones((1, 1)),
+        means=np.zeros((1, 2)),
+        variances=np.full((1, 2), 0.05),
+        exit_prob=0.1,
+        bic=0.0,
+        n_obs=100,
+    )
+
+
+def _entry_gap(bank, x: np.ndarray, table: EmissionTable, *, band: bool) -> np.ndarray:
+    """Per observation, log P(o | k2's entry) - log P(o | k1's entry)."""
+    f = ForwardFilter(bank.log_start, bank.trans)
+    gaps = []
+    for t, row in enumerate(table.log_densities(x)[:, bank.rows]):
+        f.step(row + bank.time_mask(t) if band else row)
+        assert f.log_alpha is not None
+        ll = bank.entry_log_likelihoods(f.log_alpha)
+        gaps.append(ll[1] - ll[0])
+    return np.asarray(gaps)
+
+
+def test_the_time_band_keeps_an_entry_from_leaping_to_a_late_run_on_a_shared_start():
+    """Both skills' entries start with the hold p1 for 100 observations; k2's goes on, 150
+    observations in, to p5, whose still state explains a still arm better than p1 does. On 60
+    observations of that hold, k2's entry without the band skips to p5 and leads k1's by tens
+    of nats on a start the two share; with the band p5 is out of reach before observation
+    75 (0.5 of 150) and the two stay equal."""
+    chars, _ = _model()
+    chars["p5"] = _sharp_still_character()
+    rest = CharacterHMM(
+        name=REST,
+        startprob=np.ones(1),
+        transmat=np.ones((1, 1)),
+        means=np.full((1, 2), 1.5),
+        variances=np.full((1, 2), 9.0),
+        exit_prob=1.0,
+        bic=0.0,
+        n_obs=100,
+    )
+    table = EmissionTable.build(rest, chars)
+    seqs = {
+        "a": [Run("p1", 0, 100), Run("p2", 100, 150)],
+        "b": [Run("p1", 0, 100), Run("p2", 100, 150), Run("p5", 150, 160), Run("p2", 160, 200)],
+    }
+    bank = build_entry_bank(seqs, {"a": "k1", "b": "k2"}, chars, table)
+    p5 = np.flatnonzero(bank.symbols == "p5")
+    assert (bank.earliest_obs[p5] == 75).all()
+    x = 0.2 * np.random.default_rng(5).standard_normal((60, 2))  # a still arm at p1's place
+    leaped = _entry_gap(bank, x, table, band=False)
+    banded = _entry_gap(bank, x, table, band=True)
+    assert leaped[-1] > 20.0, leaped
+    assert np.abs(banded).max() < 0.5, banded
+    # at the entry's own pace the band costs nothing: p1 for 100 observations, then p2
+    own = np.concatenate([x, 0.2 * np.random.default_rng(6).standard_normal((40, 2))])
+    own = np.concatenate(
+        [own, np.asarray(MEANS["p2"]) + 0.5 * np.random.default_rng(7).normal(size=(50, 2))]
+    )
+    free, kept = (
+        ForwardFilter(bank.log_start, bank.trans),
+        ForwardFilter(bank.log_start, bank.trans),
+    )
+    for t, row in enumerate(table.log_densities(own)[:, bank.rows]):
+        free.step(row)
+        kept.step(row + bank.time_mask(t))
+    assert free.log_alpha is not None and kept.log_alpha is not None
+    ll_free = bank.entry_log_likelihoods(free.log_alpha)[0]
+    ll_kept = bank.entry_log_likelihoods(kept.log_alpha)[0]
+    assert ll_free - 0.5 < ll_kept <= ll_free + 1e-9
+
+
+def _gaussian_chain(name: str, means: list[tuple[float, float]], variances: list[float]):
+    n = len(means)
+    trans = np.diag(np.full(n, 0.8)) + np.diag(np.full(n - 1, 0.2), 1)
+    trans[-1, -1] = 1.0
+    return CharacterHMM(
+        name=name,
+        startprob=np.eye(n)[0],
+        transmat=trans,
+        means=np.asarray(means, dtype=float),
+        variances=np.repeat(np.asarray(variances, dtype=float)[:, None], 2, axis=1),
+        exit_prob=0.1,
+        bic=0.0,
+        n_obs=100,
+    )
+
+
+def test_the_still_cap_keeps_a_rest_from_telling_two_motions_onsets_apart():
+    """Both skills hold (h, broad, pooled over many rests) for 100 observations, then k1 does
+    m1 and k2 does m2. m1's onset is a sharp still state at the rest's place, m2's a broad one.
+    On 90 observations of a still arm, from observation 50 on (the time band) k1's entry can
+    explain the rest with m1's onset, 2.8 nats per observation better than the hold, and leads
+    by tens of nats though nothing has moved; with the cap the onsets score at most what the
+    hold does, and the two stay equal."""
+    chars = {
+        "h": _gaussian_chain("h", [(0.0, 0.0)], [2.0]),
+        "m1": _gaussian_chain("m1", [(0.0, 0.0), (3.0, 0.0)], [0.04, 0.25]),
+        "m2": _gaussian_chain("m2", [(0.0, 0.0), (3.0, 0.0)], [2.0, 0.25]),
+    }
+    rest = _gaussian_chain(REST, [(1.5, 1.5)], [9.0])
+    table = EmissionTable.build(rest, chars)
+    seqs = {
+        "a": [Run("h", 0, 100), Run("m1", 100, 150)],
+        "b": [Run("h", 0, 100), Run("m2", 100, 150)],
+    }
+    bank = build_entry_bank(seqs, {"a": "k1", "b": "k2"}, chars, table)
+    hold = bank.symbols == "h"
+    motion = np.isin(bank.symbols, ["m1", "m2"])
+    onsets = np.asarray([table.offsets["m1"], table.offsets["m2"]])
+    rule = entries.EntryEmissions.build(bank, hold, motion, onsets)
+    assert rule.onset.sum() == 2 and (rule.hold_rows == [table.offsets["h"]]).all()
+    x = 0.2 * np.random.default_rng(8).standard_normal((90, 2))  # an arm at rest
+    log_b = table.log_densities(x)
+
+    def gap(cap: bool) -> np.ndarray:
+        f = ForwardFilter(bank.log_start, bank.trans)
+        out = []
+        for t, row in enumerate(log_b):
+            f.step(rule(row, t, still=True, still_penalty=2.0, still_cap=cap))
+            assert f.log_alpha is not None
+            ll = bank.entry_log_likelihoods(f.log_alpha)
+            out.append(ll[0] - ll[1])
+        return np.asarray(out)
+
+    uncapped, capped = gap(False), gap(True)
+    assert np.abs(uncapped[:50]).max() < 1e-9  # m1 out of reach: the band
+    assert uncapped[-1] > 20.0, uncapped
+    assert np.abs(capped).max() < 0.5, capped
+    # moving, the cap does not apply: m1's second state is motion evidence as before
+    moving = rule(log_b[-1], 89, still=False, still_penalty=2.0)
+    plain = log_b[-1][bank.rows] - 2.0 * hold
+    np.testing.assert_allclose(moving, plain)
+
+
+def test_onset_rows_are_a_motion_chains_first_state_and_its_copies():
+    rest = _gaussian_chain(REST, [(1.5, 1.5)], [9.0])
+    copies = _gaussian_chain(
+        "m", [(0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (1.0, 0.0), (2.0, 0.0)], [0.1] * 3 + [0.2] * 2
+    )
+    model = HierarchicalModel(
+        characters={
+            "h": _gaussian_chain("h", [(0.0, 0.0), (0.5, 0.0)], [1.0, 1.0]),
+            "m": copies,
+            "one": _gaussian_chain("one", [(1.0, 1.0)], [0.5]),
+        },
+        rest=rest,
+        holds={"h": (True, True, False)},
+    )
+    offsets = model.table.offsets
+    assert model.onset_rows().tolist() == [offsets["m"], offsets["m"] + 1, offsets["m"] + 2]

@@ -11,6 +11,15 @@ before it), or to a filler state with `FILLER_P` (the broad rest model, for what
 demonstration does in between), which leaves to the next unit. An opening filler may precede
 the first unit; a trailing filler, which never leaves, follows the last.
 
+A unit cannot be reached before `EARLIEST_FRACTION` of the time at which its run started in
+the entry's demonstration (`EntryBank.earliest_obs`; a global slope constraint, as the
+Sakoe-Chiba and Itakura bands of dynamic time warping): an operator may be faster than the
+demonstration an entry was made from, but not more than twice as fast. Without it, an entry's
+mass passed the geometric stays and skips of ten runs within 2.7 s and sat in the still first
+state of a run that began 22.9 s into its demonstration, which explained a holding arm better
+than the hold did, and the knot twins were sure of one knot while identical
+(`docs/learning-recognition.md`, "The time band and the still cap").
+
 Unlike the first-order word models, an entry model remembers where in the sequence it is, so
 two skills whose demonstrations start with the same primitives explain that start with the
 same likelihood, until their sequences part (`docs/learning-recognition.md`: the first-order
@@ -48,6 +57,13 @@ SKIP_P = 0.05  # probability of leaving out the next run of an entry
 # and 0.1 gave the same figures; knots unambiguous within 1 s of the divergence 37.5 -> 50 %
 # on both corpora (knot1_seed0008, three tail-grasp retries, from 28.7 s to 4.98 s).
 REPEAT_P = 0.05
+# Earliest time at which an entry's unit may be occupied, as a fraction of its run's start in
+# the entry's demonstration (module docstring). The scripted operators' overall speed is 0.7-1.3
+# times the nominal (durations divided by it), so one demonstration reaches a run at no less
+# than 0.7 / 1.3 = 0.54 of the time another does, before per-primitive jitter and pauses;
+# 0.5 leaves room for a faster operator and blocks the leaks (bench/recognition.py figures in
+# docs/learning-recognition.md).
+EARLIEST_FRACTION = 0.5
 
 
 @dataclass(frozen=True)
@@ -63,6 +79,8 @@ class EntryBank:
         log_start: (S,) log start probabilities (each entry's sum to 1).
         trans: (S, S) sparse transitions (rows sum to 1).
         log_end: (S,) log probability that a finished recording ends in each state.
+        earliest_obs: (S,) the first observation (0-based) at which each state may be
+            occupied (`EARLIEST_FRACTION` of its run's start; 0 for the opening filler).
     """
 
     demos: tuple[str, ...]
@@ -73,10 +91,16 @@ class EntryBank:
     log_start: np.ndarray
     trans: sp.csr_matrix
     log_end: np.ndarray
+    earliest_obs: np.ndarray
 
     @property
     def n_states(self) -> int:
         return len(self.rows)
+
+    def time_mask(self, t_obs: int) -> np.ndarray:
+        """(S,) 0 for the states that may be occupied at observation t_obs (0-based), -inf for
+        the others: added to the log emissions of that observation."""
+        return np.where(self.earliest_obs > t_obs, -np.inf, 0.0)
 
     def entry_log_likelihoods(self, log_alpha: np.ndarray, *, finished: bool = False) -> np.ndarray:
         """(E,) log P(o_1..o_t | entry) from the forward variables (S,) of the stacked model
@@ -90,6 +114,74 @@ class EntryBank:
             return shift + np.log(np.add.reduceat(np.exp(la - shift[seg]), starts))
 
 
+@dataclass(frozen=True)
+class EntryEmissions:
+    """The log emissions of one arm's entry states at one observation, with the recognizer's
+    rules (`learning/hmm/streaming.py`): the still penalty, the still cap and the time band.
+
+    Attributes:
+        bank: the arm's entry models.
+        hold: (S,) the states of hold characters.
+        motion: (S,) the states of motion characters.
+        onset: (S,) the motion states that are an onset: a chain's first state and its copies
+            (`HierarchicalModel.onset_rows`).
+        hold_rows: the emission-table rows of the hold states.
+    """
+
+    bank: EntryBank
+    hold: np.ndarray
+    motion: np.ndarray
+    onset: np.ndarray
+    hold_rows: np.ndarray
+
+    @classmethod
+    def build(
+        cls, bank: EntryBank, hold: np.ndarray, motion: np.ndarray, onset_rows: np.ndarray
+    ) -> EntryEmissions:
+        """From the hold and motion masks (S,) and the table rows of every onset."""
+        return cls(
+            bank=bank,
+            hold=np.asarray(hold, dtype=bool),
+            motion=np.asarray(motion, dtype=bool),
+            onset=np.asarray(motion, dtype=bool) & np.isin(bank.rows, onset_rows),
+            hold_rows=np.unique(bank.rows[np.asarray(hold, dtype=bool)]),
+        )
+
+    def __call__(
+        self,
+        table_log_b: np.ndarray,
+        t_obs: int,
+        *,
+        still: bool | None,
+        still_penalty: float,
+        still_cap: bool = True,
+        time_band: bool = True,
+    ) -> np.ndarray:
+        """(S,) log emissions of the entry states at observation t_obs (0-based), from the
+        emission table's (rows,) for that observation.
+
+        Args:
+            still: whether the arm has held still (`StillTracker`); None: not known.
+            still_penalty: nats per observation taken from a motion state while the arm holds
+                still and from a hold state while it does not.
+            still_cap: while still, an onset state scores at most what the best hold state does
+                (before the penalty).
+            time_band: states not yet reachable (`EntryBank.earliest_obs`) get -inf.
+        """
+        b = table_log_b[self.bank.rows]
+        if still is not None and still_penalty:
+            if still:
+                if still_cap and self.hold_rows.size:
+                    cap = float(np.max(table_log_b[self.hold_rows]))
+                    b = np.where(self.onset, np.minimum(b, cap), b)
+                b = b - still_penalty * self.motion
+            else:
+                b = b - still_penalty * self.hold
+        if time_band:
+            b = b + self.bank.time_mask(t_obs)
+        return b
+
+
 class _Chain:
     """Builder of one entry's states and transitions (local indices)."""
 
@@ -98,10 +190,12 @@ class _Chain:
         self.symbols: list[str] = []
         self.trans: dict[tuple[int, int], float] = {}
         self.final: list[int] = []
+        self.earliest: list[int] = []
 
-    def state(self, symbol: str, row: int) -> int:
+    def state(self, symbol: str, row: int, earliest: int = 0) -> int:
         self.symbols.append(symbol)
         self.rows.append(row)
+        self.earliest.append(earliest)
         return len(self.rows) - 1
 
     def add(self, i: int, j: int, p: float) -> None:
@@ -114,13 +208,15 @@ def _entry_chain(
     characters: dict[str, CharacterHMM],
     offsets: dict[str, int],
     filler_stay: float,
+    earliest_fraction: float,
 ) -> tuple[_Chain, int, int]:
     """One entry's chain; returns it with its opening filler and first unit's first state."""
     ch = _Chain()
     units: list[tuple[int, int, float]] = []  # (first state, last state, exit probability)
     for r in runs:
+        earliest = int(earliest_fraction * r.start)
         if r.symbol == REST:
-            s = ch.state(REST, offsets[REST])
+            s = ch.state(REST, offsets[REST], earliest)
             leave = 1.0 / max(r.length, 1)
             ch.add(s, s, 1.0 - leave)
             units.append((s, s, leave))
@@ -128,7 +224,7 @@ def _entry_chain(
         c = characters[r.symbol]
         first = len(ch.rows)
         for k in range(c.n_states):
-            ch.state(r.symbol, offsets[r.symbol] + k)
+            ch.state(r.symbol, offsets[r.symbol] + k, earliest)
         for i in range(c.n_states - 1):
             for j in range(c.n_states):
                 ch.add(first + i, first + j, float(c.transmat[i, j]))
@@ -139,7 +235,7 @@ def _entry_chain(
     ch.add(opening, opening, filler_stay)
     ch.add(opening, units[0][0], 1.0 - filler_stay)
     for j, (_, last, leave) in enumerate(units):
-        filler = ch.state(REST, offsets[REST])
+        filler = ch.state(REST, offsets[REST], ch.earliest[last])  # reached from unit j
         ch.add(last, units[j][0], leave * REPEAT_P / 2)
         ch.add(last, units[max(j - 1, 0)][0], leave * REPEAT_P / 2)
         if j + 1 == len(units):  # the trailing filler: a finished recording may end here
@@ -162,7 +258,9 @@ def build_entry_bank(
     skills: dict[str, str],
     characters: dict[str, CharacterHMM],
     table: EmissionTable,
+    *,
     filler_length: float = FILLER_MEAN_OBS,
+    earliest_fraction: float = EARLIEST_FRACTION,
 ) -> EntryBank:
     """The entry models of one arm.
 
@@ -173,6 +271,8 @@ def build_entry_bank(
         characters: the fitted characters.
         table: the model's emission table (rows of the rest model and every character).
         filler_length: mean length of a filler stretch, observations.
+        earliest_fraction: a unit may be occupied from this fraction of its run's start on
+            (0: from the first observation, no band).
 
     Raises:
         HMMError: no demonstration has a run.
@@ -180,6 +280,7 @@ def build_entry_bank(
     filler_stay = 1.0 - 1.0 / max(filler_length, 1.0)
     rows: list[int] = []
     symbols: list[str] = []
+    earliest: list[int] = []
     r_idx: list[int] = []
     c_idx: list[int] = []
     vals: list[float] = []
@@ -200,10 +301,13 @@ def build_entry_bank(
                 merged.append(r)
         if not merged:
             continue
-        ch, opening, first = _entry_chain(merged, characters, table.offsets, filler_stay)
+        ch, opening, first = _entry_chain(
+            merged, characters, table.offsets, filler_stay, earliest_fraction
+        )
         base = len(rows)
         rows += ch.rows
         symbols += ch.symbols
+        earliest += ch.earliest
         for (i, j), p in ch.trans.items():
             r_idx.append(base + i)
             c_idx.append(base + j)
@@ -231,4 +335,5 @@ def build_entry_bank(
         log_start=log_start,
         trans=trans,
         log_end=log_end,
+        earliest_obs=np.asarray(earliest, dtype=np.int64),
     )

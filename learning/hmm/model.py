@@ -255,6 +255,22 @@ class HierarchicalModel:
         hold = np.isin(symbols, list(self.holds))
         return hold, ~hold & (symbols != REST)
 
+    def onset_rows(self) -> np.ndarray:
+        """The emission-table rows of every motion's onset: the first state of a motion
+        character of two or more states with its copies (`character.py`'s negative-binomial
+        first state: the leading states whose emission is state 0's)."""
+        out: list[int] = []
+        offsets = self.table.offsets
+        for name, c in self.characters.items():
+            if name in self.holds or c.n_states < 2:
+                continue
+            same = np.all(c.means == c.means[0], axis=1) & np.all(
+                c.variances == c.variances[0], axis=1
+            )
+            copies = c.n_states - 1 if same.all() else int(np.argmin(same))
+            out += [offsets[name] + k for k in range(copies)]
+        return np.asarray(out, dtype=np.int64)
+
     def hold_symbols(self) -> dict[tuple[bool, bool, bool], str]:
         """Gripper states (closed at start, at end) and load -> the hold primitive for them: of the
         holds with these states, the one with most runs in the kept demonstrations."""

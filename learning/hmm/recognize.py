@@ -35,6 +35,7 @@ from learning.hmm.features import arm_observations
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.streaming import (
     EVIDENCE_WEIGHT,
+    STILL_CAP,
     UNAMBIGUOUS_P,
     StreamingRecognizer,
     still_at_observations,
@@ -232,10 +233,18 @@ def unambiguous_time(t: np.ndarray, trace: np.ndarray, best: int) -> float | Non
 
 
 def recognize(
-    model: HierarchicalModel, demo: Demonstration, *, evidence_weight: float = EVIDENCE_WEIGHT
+    model: HierarchicalModel,
+    demo: Demonstration,
+    *,
+    evidence_weight: float = EVIDENCE_WEIGHT,
+    still_cap: bool = STILL_CAP,
+    time_band: bool = True,
 ) -> Recognition:
-    """Recognize a demonstration (labels are never read: only `demo.t` and `demo.arms`)."""
-    rec = StreamingRecognizer(model, evidence_weight=evidence_weight)
+    """Recognize a demonstration (labels are never read: only `demo.t` and `demo.arms`);
+    evidence_weight, still_cap and time_band as in `StreamingRecognizer`."""
+    rec = StreamingRecognizer(
+        model, evidence_weight=evidence_weight, still_cap=still_cap, time_band=time_band
+    )
     obs = {
         a: arm_observations(demo.t, x.pos, x.quat, x.force, x.grip) for a, x in demo.arms.items()
     }

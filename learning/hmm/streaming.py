@@ -7,8 +7,10 @@ filter advances by one step (`learning/hmm/forward.py`):
 - one filter per (skill, arm) on the skill's composite: log P(o_1..o_t | skill, arm);
 - one filter per arm on the pooled composite: the primitive posterior P(primitive_t | o_1..o_t);
 - one filter per arm on the stacked entry models (`learning/hmm/entries.py`): log P(o_1..o_t |
-  entry, arm) for every dictionary entry, with the still penalty (`STILL_PENALTY`: a motion
-  character's states cost more while the arm holds still, a hold's while it moves).
+  entry, arm) for every dictionary entry, with three rules (`EntryEmissions`): the still
+  penalty (`STILL_PENALTY`: a motion character's states cost more while the arm holds still, a
+  hold's while it moves), the still cap (`STILL_CAP`) and the time band (`EntryBank.earliest_obs`:
+  a unit is not reached long before its run began in its demonstration).
 
 Primitives are recognized when their run on the pooled filter is over, and pushed to the
 dictionary's `PrefixMatcher`; the skill posterior (`skill_posterior`) combines its edit
@@ -35,6 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from learning.hmm.dictionary import TAU, DictionaryQuery, PrefixMatcher
+from learning.hmm.entries import EntryEmissions
 from learning.hmm.features import OBS_STEP, CausalFeatures
 from learning.hmm.forward import ForwardFilter, logsumexp
 from learning.hmm.model import HierarchicalModel
@@ -58,6 +61,14 @@ WORD_WEIGHT = 1.0
 # figures otherwise the same or better; 5 and 20 lost knots unambiguous within 1 s (50 ->
 # 37.5 %).
 STILL_PENALTY = 2.0
+# While an arm holds still, a motion's onset (its first state and copies,
+# `HierarchicalModel.onset_rows`) explains it no better than the best hold of that arm's
+# entries (before the still penalty): a rest is evidence of a hold, not of which motion comes
+# next. Without it the knot twins of seed 6 were sure of knot1 on identical data, 6 ms before
+# they differed: the left's rest before the wind fitted knot1's wind onset 2.8 nats per
+# observation better than knot2's (docs/learning-recognition.md, "The time band and the still
+# cap").
+STILL_CAP = True
 STILL_WINDOW = 100  # samples (0.2 s at 500 Hz) over which an arm must have held still
 UNAMBIGUOUS_P = 0.95  # the best skill's posterior at which the match is unambiguous
 MIN_TOKEN_OBS = 5  # observations a primitive must lead the pooled filter to count as recognized
@@ -129,10 +140,17 @@ class StreamingRecognizer:
         *,
         evidence_weight: float = EVIDENCE_WEIGHT,
         still_penalty: float = STILL_PENALTY,
+        still_cap: bool = STILL_CAP,
+        time_band: bool = True,
     ):
+        """Args: model; evidence_weight, still_penalty, still_cap (module docstring);
+        time_band: keep each entry unit to the observations from its
+        `EntryBank.earliest_obs` on."""
         self.model = model
         self.weight = evidence_weight
         self.still_penalty = still_penalty
+        self.still_cap = still_cap
+        self.time_band = time_band
         self.table = model.table
         self.skills = model.skills
         self.arms = model.arms
@@ -170,11 +188,11 @@ class StreamingRecognizer:
         self.matcher = PrefixMatcher(model.entries())
         self.t_obs = 0
         self.trackers = {a: StillTracker() for a in self.arms}
-        # per entry-bank state, 1.0 where the still penalty may apply: a hold character's
-        # state (while the arm moves), a motion character's (while it holds still)
-        kinds = {a: model.state_kinds(b.symbols) for a, b in self.banks.items()}
-        self._bank_hold = {a: k[0].astype(np.float64) for a, k in kinds.items()}
-        self._bank_motion = {a: k[1].astype(np.float64) for a, k in kinds.items()}
+        onsets = model.onset_rows()
+        self._bank_emissions = {
+            a: EntryEmissions.build(b, *model.state_kinds(b.symbols), onsets)
+            for a, b in self.banks.items()
+        }
 
     def push(self, samples: Mapping[str, ArmSample]) -> bool:
         """Take one sample per arm; True when it completed an observation."""
@@ -201,11 +219,16 @@ class StreamingRecognizer:
         for (_, arm), f in self.filters.items():
             f.step(log_b[arm][self.composites[(_, arm)].rows])
         for arm, f in self.bank_filters.items():
-            b = log_b[arm][self.banks[arm].rows]
-            if still is not None and self.still_penalty:
-                off = self._bank_motion[arm] if still[arm] else self._bank_hold[arm]
-                b = b - self.still_penalty * off
-            f.step(b)
+            f.step(
+                self._bank_emissions[arm](
+                    log_b[arm],
+                    self.t_obs,
+                    still=None if still is None else still[arm],
+                    still_penalty=self.still_penalty,
+                    still_cap=self.still_cap,
+                    time_band=self.time_band,
+                )
+            )
         for arm, f in self.pooled_filters.items():
             f.step(log_b[arm][self.pooled[arm].rows])
             self._track(arm, f)
