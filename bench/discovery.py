@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-from folds import add_folds_option, check_folds, fold_seeds
+from folds import add_folds_option, check_folds, fold_files, fold_seeds
 
 from learning.library import Demonstration, Library
 from ui.learn_command import demonstration
@@ -230,24 +230,23 @@ def _run_fold(
     """Learn a library from one fold's training demos (`bench/folds.py`, interleaved by seed)
     and evaluate its held-out ones: rows per task, the number of primitives learned and the
     learning time, s."""
-    keep, block = fold_seeds(n_train, n_test, fold)
+    train, held = fold_files(files, n_train, n_test, fold)
     lib = Library()
     t0 = time.perf_counter()
-    for k in keep:
-        for fs in files.values():
-            lib.learn(demonstration(fs[k]))
+    for path in train:
+        lib.learn(demonstration(path))
     learn_s = time.perf_counter() - t0
     print(
-        f"fold {fold}: learned {len(keep) * len(files)} demos in {learn_s:.1f} s: "
-        f"{len(lib.primitives)} primitives; held out seeds {list(block)}"
+        f"fold {fold}: learned {len(train)} demos in {learn_s:.1f} s: "
+        f"{len(lib.primitives)} primitives; held out seeds {fold_seeds(n_train, n_test, fold)[1]}"
     )
     rows: dict[str, list[dict[str, Any]]] = {}
-    for task, fs in files.items():
-        rows[task] = [evaluate(lib, fs[i]) for i in block]
-        for i, r in zip(block, rows[task], strict=True):
+    for task, paths in held.items():
+        rows[task] = [evaluate(lib, path) for path in paths]
+        for path, r in zip(paths, rows[task], strict=True):
             missed = [name for name, ok in r["phases"] if not ok]
             print(
-                f"{fs[i].name:28s} phases {len(r['phases']) - len(missed)}/{len(r['phases'])} "
+                f"{path.name:28s} phases {len(r['phases']) - len(missed)}/{len(r['phases'])} "
                 f"matched  ARI {r['ari']:.3f} (baseline {r['ari_baseline']:.3f})  "
                 f"coverage {r['coverage']:.3f} "
                 f"({r['coverage_of_segmented']:.3f} of moving)  known segments "

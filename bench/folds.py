@@ -10,6 +10,7 @@ train / test hold out every seed exactly once.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 def max_folds(n_train: int, n_test: int) -> int:
@@ -34,6 +35,17 @@ def fold_seeds(n_train: int, n_test: int, fold: int) -> tuple[list[int], list[in
     start = n_train if fold == 0 else (fold - 1) * n_test
     held = list(range(start, start + n_test))
     return [i for i in range(pool) if i not in held], held
+
+
+def fold_files(
+    files: dict[str, list[Path]], n_train: int, n_test: int, fold: int
+) -> tuple[list[Path], dict[str, list[Path]]]:
+    """(training recordings, held-out recordings per task) of one fold, from each task's
+    recordings sorted by seed. Training recordings are interleaved by seed, as
+    `Library.learn` sees them in a session."""
+    keep, held = fold_seeds(n_train, n_test, fold)
+    train = [fs[i] for i in keep for fs in files.values()]
+    return train, {task: [fs[i] for i in held] for task, fs in files.items()}
 
 
 def add_folds_option(parser: argparse.ArgumentParser) -> None:

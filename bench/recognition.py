@@ -61,7 +61,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from folds import add_folds_option, check_folds, fold_seeds
+from folds import add_folds_option, check_folds, fold_files
 
 from learning.hmm import store
 from learning.hmm.character import recognize_isolated
@@ -262,17 +262,6 @@ def evaluate(
     return out
 
 
-def fold_split(
-    files: dict[str, list[Path]], n_train: int, n_test: int, fold: int
-) -> tuple[list[Path], list[Path]]:
-    """(training, held-out) recordings of one fold (`bench/folds.py`). Training demos are
-    interleaved by seed, as `Library.learn` sees them in a session."""
-    keep, held = fold_seeds(n_train, n_test, fold)
-    train = [fs[i] for i in keep for fs in files.values()]
-    test = [fs[i] for fs in files.values() for i in held]
-    return train, test
-
-
 def task_of(path: Path) -> str:
     """The task of a recording named TASK_seedNNNN.mcap."""
     return path.name.split("_seed", 1)[0]
@@ -292,7 +281,8 @@ def run_fold(
 ) -> tuple[list[dict[str, Any]], float]:
     """Learn one fold's training demos (or load them) and evaluate its held-out ones: the
     held-out rows and the learning time, s."""
-    train, test = fold_split(files, args.train, args.test, fold)
+    train, held = fold_files(files, args.train, args.test, fold)
+    test = [p for paths in held.values() for p in paths]
     lib, model = Library(), HierarchicalModel()
     t0 = time.perf_counter()
     if args.load:

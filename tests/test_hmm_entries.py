@@ -35,9 +35,9 @@ def _character(name: str, n_states: int) -> CharacterHMM:
     )
 
 
-def _model() -> tuple[dict[str, CharacterHMM], EmissionTable]:
-    chars = {p: _character(p, 2 if p in ("p1", "p3") else 3) for p in MEANS}
-    rest = CharacterHMM(
+def _rest() -> CharacterHMM:
+    """The broad rest model (one state) of every planted table."""
+    return CharacterHMM(
         name=REST,
         startprob=np.ones(1),
         transmat=np.ones((1, 1)),
@@ -47,7 +47,30 @@ def _model() -> tuple[dict[str, CharacterHMM], EmissionTable]:
         bic=0.0,
         n_obs=100,
     )
-    return chars, EmissionTable.build(rest, chars)
+
+
+def _gaussian_chain(
+    name: str, means: list[tuple[float, float]], variances: list[float]
+) -> CharacterHMM:
+    """A left-to-right chain with one mean and one variance (both features) per state."""
+    n = len(means)
+    trans = np.diag(np.full(n, 0.8)) + np.diag(np.full(n - 1, 0.2), 1)
+    trans[-1, -1] = 1.0
+    return CharacterHMM(
+        name=name,
+        startprob=np.eye(n)[0],
+        transmat=trans,
+        means=np.asarray(means, dtype=float),
+        variances=np.repeat(np.asarray(variances, dtype=float)[:, None], 2, axis=1),
+        exit_prob=0.1,
+        bic=0.0,
+        n_obs=100,
+    )
+
+
+def _model() -> tuple[dict[str, CharacterHMM], EmissionTable]:
+    chars = {p: _character(p, 2 if p in ("p1", "p3") else 3) for p in MEANS}
+    return chars, EmissionTable.build(_rest(), chars)
 
 
 def _runs(symbols: list[str], length: int = 10) -> list[Run]:
@@ -164,21 +187,6 @@ def test_still_tracker_streams_what_the_batch_reads_and_means_still():
     assert not turn_seen[50:59].any() and turn_seen[59:].all()  # windows holding the turn
 
 
-def _sharp_still_character() -> CharacterHMM:
-    """A motion's still first state, fitted in one context: sharper than the hold p1 at the
-    same place (variance 0.05 against 0.25)."""
-    return CharacterHMM(
-        name="p5",
-        startprob=np.ones(1),
-        transmat=np.ones((1, 1)),
-        means=np.zeros((1, 2)),
-        variances=np.full((1, 2), 0.05),
-        exit_prob=0.1,
-        bic=0.0,
-        n_obs=100,
-    )
-
-
 def _entry_gap(bank, x: np.ndarray, table: EmissionTable, *, band: bool) -> np.ndarray:
     """Per observation, log P(o | k2's entry) - log P(o | k1's entry)."""
     f = ForwardFilter(bank.log_start, bank.trans)
@@ -198,18 +206,10 @@ def test_the_time_band_keeps_an_entry_from_leaping_to_a_late_run_on_a_shared_sta
     of nats on a start the two share; with the band p5 is out of reach before observation
     75 (0.5 of 150) and the two stay equal."""
     chars, _ = _model()
-    chars["p5"] = _sharp_still_character()
-    rest = CharacterHMM(
-        name=REST,
-        startprob=np.ones(1),
-        transmat=np.ones((1, 1)),
-        means=np.full((1, 2), 1.5),
-        variances=np.full((1, 2), 9.0),
-        exit_prob=1.0,
-        bic=0.0,
-        n_obs=100,
-    )
-    table = EmissionTable.build(rest, chars)
+    # a motion's still first state, fitted in one context: sharper than the hold p1 at the
+    # same place (variance 0.05 against 0.25)
+    chars["p5"] = _gaussian_chain("p5", [(0.0, 0.0)], [0.05])
+    table = EmissionTable.build(_rest(), chars)
     seqs = {
         "a": [Run("p1", 0, 100), Run("p2", 100, 150)],
         "b": [Run("p1", 0, 100), Run("p2", 100, 150), Run("p5", 150, 160), Run("p2", 160, 200)],
@@ -240,22 +240,6 @@ def test_the_time_band_keeps_an_entry_from_leaping_to_a_late_run_on_a_shared_sta
     assert ll_free - 0.5 < ll_kept <= ll_free + 1e-9
 
 
-def _gaussian_chain(name: str, means: list[tuple[float, float]], variances: list[float]):
-    n = len(means)
-    trans = np.diag(np.full(n, 0.8)) + np.diag(np.full(n - 1, 0.2), 1)
-    trans[-1, -1] = 1.0
-    return CharacterHMM(
-        name=name,
-        startprob=np.eye(n)[0],
-        transmat=trans,
-        means=np.asarray(means, dtype=float),
-        variances=np.repeat(np.asarray(variances, dtype=float)[:, None], 2, axis=1),
-        exit_prob=0.1,
-        bic=0.0,
-        n_obs=100,
-    )
-
-
 def test_the_still_cap_keeps_a_rest_from_telling_two_motions_onsets_apart():
     """Both skills hold (h, broad, pooled over many rests) for 100 observations, then k1 does
     m1 and k2 does m2. m1's onset is a sharp still state at the rest's place, m2's a broad one.
@@ -268,8 +252,7 @@ def test_the_still_cap_keeps_a_rest_from_telling_two_motions_onsets_apart():
         "m1": _gaussian_chain("m1", [(0.0, 0.0), (3.0, 0.0)], [0.04, 0.25]),
         "m2": _gaussian_chain("m2", [(0.0, 0.0), (3.0, 0.0)], [2.0, 0.25]),
     }
-    rest = _gaussian_chain(REST, [(1.5, 1.5)], [9.0])
-    table = EmissionTable.build(rest, chars)
+    table = EmissionTable.build(_rest(), chars)
     seqs = {
         "a": [Run("h", 0, 100), Run("m1", 100, 150)],
         "b": [Run("h", 0, 100), Run("m2", 100, 150)],
@@ -304,7 +287,6 @@ def test_the_still_cap_keeps_a_rest_from_telling_two_motions_onsets_apart():
 
 
 def test_onset_rows_are_a_motion_chains_first_state_and_its_copies():
-    rest = _gaussian_chain(REST, [(1.5, 1.5)], [9.0])
     copies = _gaussian_chain(
         "m", [(0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (1.0, 0.0), (2.0, 0.0)], [0.1] * 3 + [0.2] * 2
     )
@@ -314,7 +296,7 @@ def test_onset_rows_are_a_motion_chains_first_state_and_its_copies():
             "m": copies,
             "one": _gaussian_chain("one", [(1.0, 1.0)], [0.5]),
         },
-        rest=rest,
+        rest=_rest(),
         holds={"h": (True, True, False)},
     )
     offsets = model.table.offsets
