@@ -111,13 +111,41 @@ class CharacterHMM:
             return f.log_likelihood(end)
 
 
-def log_gaussian(x: np.ndarray, means: np.ndarray, variances: np.ndarray) -> np.ndarray:
-    """(T, S) diagonal-Gaussian log densities of x (T, F) for S states (S, F)."""
+@dataclass(frozen=True)
+class GaussianTerms:
+    """The parts of S diagonal Gaussians' log densities that do not depend on x: inv_t (F, S)
+    the inverse variances, scaled_means_t (F, S) means over variances, mean_quad (S,) the sum
+    of mean^2 / variance, const (S,) the normalizing constant."""
+
+    inv_t: np.ndarray
+    scaled_means_t: np.ndarray
+    mean_quad: np.ndarray
+    const: np.ndarray
+
+    @classmethod
+    def of(cls, means: np.ndarray, variances: np.ndarray) -> GaussianTerms:
+        """From means and variances (S, F)."""
+        inv = 1.0 / variances
+        return cls(
+            inv_t=np.ascontiguousarray(inv.T),
+            scaled_means_t=np.ascontiguousarray((means * inv).T),
+            mean_quad=np.sum(means**2 * inv, axis=1),
+            const=-0.5 * (means.shape[1] * np.log(2 * np.pi) + np.sum(np.log(variances), axis=1)),
+        )
+
+
+def log_gaussian(
+    x: np.ndarray,
+    means: np.ndarray,
+    variances: np.ndarray,
+    terms: GaussianTerms | None = None,
+) -> np.ndarray:
+    """(T, S) diagonal-Gaussian log densities of x (T, F) for S states (S, F); `terms`, if
+    given, are `GaussianTerms.of(means, variances)`, computed once by the caller."""
     x = np.atleast_2d(x)
-    inv = 1.0 / variances
-    const = -0.5 * (means.shape[1] * np.log(2 * np.pi) + np.sum(np.log(variances), axis=1))
-    quad = (x**2) @ inv.T - 2.0 * x @ (means * inv).T + np.sum(means**2 * inv, axis=1)
-    return np.asarray(const - 0.5 * quad)
+    g = GaussianTerms.of(means, variances) if terms is None else terms
+    quad = (x**2) @ g.inv_t - 2.0 * x @ g.scaled_means_t + g.mean_quad
+    return np.asarray(g.const - 0.5 * quad)
 
 
 def as_hmmlearn(

@@ -19,10 +19,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from learning.hmm.character import CharacterHMM, as_hmmlearn, log_gaussian
+from learning.hmm.character import CharacterHMM, GaussianTerms, as_hmmlearn, log_gaussian
 from learning.hmm.exceptions import HMMError
 from learning.hmm.words import END, REST, START, Run, WordModel
 
@@ -57,8 +58,14 @@ class EmissionTable:
 
     def log_densities(self, x: np.ndarray) -> np.ndarray:
         """(T, G) log densities of observations (T, F), or (G,) for one observation (F,)."""
-        out = log_gaussian(np.atleast_2d(x), self.means, self.variances)
+        out = log_gaussian(np.atleast_2d(x), self.means, self.variances, self._gaussian_terms)
         return out[0] if np.ndim(x) == 1 else out
+
+    @cached_property
+    def _gaussian_terms(self) -> GaussianTerms:
+        """What `log_gaussian` computes from the parameters alone, once per table (the
+        streaming recognizer evaluates the table 50 times a second per arm)."""
+        return GaussianTerms.of(self.means, self.variances)
 
 
 @dataclass(frozen=True)

@@ -162,10 +162,14 @@ class PrefixMatcher:
         ]
         self.rows = [{a: c.copy() for a, c in cum.items()} for cum in self._cum]
         self.tokens: dict[str, list[str]] = {}
+        # distances(complete) since the last push: the streaming recognizer reads them at every
+        # observation, and they change only with a token
+        self._distances: dict[bool, dict[str, float]] = {}
 
     def push(self, arm: str, symbol: str) -> None:
         """One more recognized primitive on `arm`."""
         self.tokens.setdefault(arm, []).append(symbol)
+        self._distances.clear()
         wa = self.weights.get(symbol, 1.0)
         for e, rows, ws, cums in zip(self.entries, self.rows, self._w, self._cum, strict=True):
             if arm not in e.arms:
@@ -181,11 +185,15 @@ class PrefixMatcher:
 
     def distances(self, *, complete: bool = False) -> dict[str, float]:
         """Skill -> edit distance of the best entry (prefix match unless `complete`)."""
+        cached = self._distances.get(complete)
+        if cached is not None:
+            return dict(cached)
         out: dict[str, float] = {}
         for e, rows in zip(self.entries, self.rows, strict=True):
             d = float(sum(r[-1] if complete else r.min() for r in rows.values()))
             out[e.skill] = min(out.get(e.skill, np.inf), d)
-        return out
+        self._distances[complete] = out
+        return dict(out)
 
     def query(self, *, complete: bool = False) -> dict[str, float]:
         """Skill -> probability, best first."""

@@ -28,7 +28,6 @@ time of the block's last sample, standardized with fixed constants.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -214,97 +213,43 @@ def arm_observations(
 
 class CausalFeatures:
     """The same features, one sample at a time: `push` returns an observation every
-    `OBS_STEP` samples and None in between."""
+    `OBS_STEP` samples and None in between. The filters run in a compiled kernel
+    (`learning/hmm/stream_kernels.causal_push`), the same arithmetic as `sample_features`."""
 
     def __init__(self, *, dt: float = SAMPLE_DT_S) -> None:
+        from learning.hmm import stream_kernels  # it reads this module's constants
+
+        self._kernels = stream_kernels
         self.dt = dt
         self.a = _alpha(dt)
-        self.n = 0
-        self._sum = [0.0] * N_FEATURES
-        self._turns: deque[float] = deque(maxlen=CHAIN_MEMORY)
-        self._last_dir: tuple[int, int, int] | None = None
-        self._turn_value = 0.0
-        self.q: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+        self._state = stream_kernels.new_causal_state()
+        self._turns = np.zeros(CHAIN_MEMORY)
+        self._sum = np.zeros(N_FEATURES)
+
+    @property
+    def n(self) -> int:
+        """Samples taken so far."""
+        return int(self._state[self._kernels.N_SAMPLES])
 
     def push(
         self, pos: npt.ArrayLike, quat: npt.ArrayLike, force: npt.ArrayLike, grip: float
     ) -> np.ndarray | None:
         """Take one sample (pos (3,) m, quat (4,) wxyz, force (3,) N, jaw opening); every
         `OBS_STEP` samples returns an observation (F,)."""
-        px, py, pz = (float(v) for v in np.asarray(pos).ravel())
-        qw, qx, qy, qz = (float(v) for v in np.asarray(quat).ravel())
-        fx, fy, fz = (float(v) for v in np.asarray(force).ravel())
-        a, b, dt = self.a, 1.0 - self.a, self.dt
-        if self.n == 0:  # the filters start at the first sample, as lfilter's initial state does
-            self.pf = [a * c + b * c for c in (px, py, pz)]
-            self.vf, self.af, self.jf = [0.0] * 3, [0.0] * 3, [0.0] * 3
-            self.ff = [a * c + b * c for c in (fx, fy, fz)]
-            self.fm = math.sqrt(sum(c * c for c in self.ff))
-            self.frf = 0.0
-            self.gf = a * float(grip) + b * float(grip)
-            self.grf, self.wf = 0.0, 0.0
-            self.vox = tuple(math.floor(c / CHAIN_CELL_M) for c in self.pf)
-        else:
-            pf = [a * c + b * self.pf[i] for i, c in enumerate((px, py, pz))]
-            vf = [a * ((pf[i] - self.pf[i]) / dt) + b * self.vf[i] for i in range(3)]
-            af = [a * ((vf[i] - self.vf[i]) / dt) + b * self.af[i] for i in range(3)]
-            self.jf = [a * ((af[i] - self.af[i]) / dt) + b * self.jf[i] for i in range(3)]
-            self.pf, self.vf, self.af = pf, vf, af
-            self.ff = [a * c + b * self.ff[i] for i, c in enumerate((fx, fy, fz))]
-            fm = math.sqrt(sum(c * c for c in self.ff))
-            self.frf = a * ((fm - self.fm) / dt) + b * self.frf
-            self.fm = fm
-            gf = a * float(grip) + b * self.gf
-            self.grf = a * ((gf - self.gf) / dt) + b * self.grf
-            self.gf = gf
-            pw, px0, py0, pz0 = self.q
-            dot = abs(pw * qw + px0 * qx + py0 * qy + pz0 * qz)
-            # vector part of conj(q0) q1: w0 v1 - w1 v0 - v0 x v1
-            ux = pw * qx - qw * px0 - (py0 * qz - pz0 * qy)
-            uy = pw * qy - qw * py0 - (pz0 * qx - px0 * qz)
-            uz = pw * qz - qw * pz0 - (px0 * qy - py0 * qx)
-            angle = 2.0 * math.atan2(math.sqrt(ux * ux + uy * uy + uz * uz), dot)
-            self.wf = a * (angle / dt) + b * self.wf
-            vox = tuple(math.floor(c / CHAIN_CELL_M) for c in pf)
-            if vox != self.vox:
-                d = tuple((u > w) - (u < w) for u, w in zip(vox, self.vox, strict=True))
-                if self._last_dir is not None:
-                    self._turns.append(float(d != self._last_dir))
-                    self._turn_value = sum(self._turns) / CHAIN_MEMORY
-                self._last_dir, self.vox = d, vox  # type: ignore[assignment]
-        self.q = (qw, qx, qy, qz)
-        zz = 1.0 - 2.0 * (qx * qx + qy * qy) / (qw * qw + qx * qx + qy * qy + qz * qz)
-        self._tilt = math.acos(min(1.0, max(-1.0, -zz)))
-        self.n += 1
-        feats = self._features()
-        s = self._sum
-        for i, v in enumerate(feats):
-            s[i] += v
-        if self.n % OBS_STEP:
-            return None
-        out = (np.array(s) / OBS_STEP - FEATURE_CENTER) / FEATURE_SCALE
-        self._sum = [0.0] * N_FEATURES
-        return out
-
-    def _features(self) -> tuple[float, ...]:
-        vx, vy, vz = self.vf
-        ax, ay, az = self.af
-        jx, jy, jz = self.jf
-        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        cx, cy, cz = vy * az - vz * ay, vz * ax - vx * az, vx * ay - vy * ax
-        c2 = cx * cx + cy * cy + cz * cz
-        kappa = math.sqrt(c2) / (speed * speed + V0 * V0) ** 1.5
-        tau = (cx * jx + cy * jy + cz * jz) / (c2 + C0)
-        return (
-            math.log(speed + V0),
-            math.log1p(kappa / KAPPA_SCALE),
-            math.log1p(abs(tau) / KAPPA_SCALE),
-            math.log1p(self.fm),
-            math.asinh(self.frf / FORCE_RATE_SCALE),
-            self.gf,
-            vz,
-            self._turn_value,
-            math.asinh(self.grf / GRIP_RATE_SCALE),
-            math.log(self.wf + W0),
-            self._tilt,
+        n = self._kernels.causal_push(
+            self._state,
+            self._turns,
+            self._sum,
+            np.asarray(pos, dtype=np.float64).reshape(3),
+            np.asarray(quat, dtype=np.float64).reshape(4),
+            np.asarray(force, dtype=np.float64).reshape(3),
+            float(grip),
+            self.a,
+            self.dt,
+            CHAIN_CELL_M,
         )
+        if int(n) % OBS_STEP:
+            return None
+        out = (self._sum / OBS_STEP - FEATURE_CENTER) / FEATURE_SCALE
+        self._sum[:] = 0.0
+        return out

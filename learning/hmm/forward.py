@@ -6,7 +6,8 @@ transition matrix is sparse: chains, and exits to first states). A shared maximu
 matrix product would be faster but is not exact: a state reachable only from states more than
 745 nats below the best one would get probability 0, and lose the likelihood when the
 observations later favour it. hmmlearn's `score` reruns the recursion over the whole prefix
-for every new observation; `ForwardFilter.step` costs one pass over the nonzero transitions.
+for every new observation; `ForwardFilter.step` costs one pass over the nonzero transitions,
+in a compiled kernel (`learning/hmm/stream_kernels.column_logsumexp`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from learning.hmm.exceptions import HMMError
+from learning.hmm.stream_kernels import add_and_max, column_logsumexp
 
 DENSE_FAN_IN = 8  # predecessors from which a column joins the dense block
 BLOCK_MIN = 1e-250  # smallest block entry for which the shared maximum stays exact
@@ -97,7 +99,6 @@ class ForwardFilter:
         self._rows = rows
         self._log_a = np.concatenate([log_a, np.full(lonely.size, -np.inf)])[order]
         self._starts = np.flatnonzero(np.concatenate([[True], cols[1:] != cols[:-1]]))
-        self._seg = np.cumsum(np.concatenate([[0], (cols[1:] != cols[:-1]).astype(np.int64)]))
         self.log_alpha: np.ndarray | None = None
         self.t = 0
 
@@ -107,20 +108,16 @@ class ForwardFilter:
             self.log_alpha = self.log_start + log_b
         else:
             la = self.log_alpha
-            vals = la[self._rows] + self._log_a
-            top = np.maximum.reduceat(vals, self._starts)
-            top = np.where(np.isfinite(top), top, 0.0)
-            sums = np.add.reduceat(np.exp(vals - top[self._seg]), self._starts)
-            with np.errstate(divide="ignore"):
-                out = top + np.log(sums)
-                if self._dense.size:
-                    a = la[self._feed]
-                    m = float(np.max(a))
-                    if np.isfinite(m):
-                        d = self._dense
+            self.log_alpha = out = np.empty(la.size)
+            column_logsumexp(la, self._rows, self._log_a, self._starts, out)
+            if self._dense.size:
+                a = la[self._feed]
+                m = float(np.max(a))
+                if np.isfinite(m):
+                    d = self._dense
+                    with np.errstate(divide="ignore"):
                         out[d] = np.logaddexp(out[d], m + np.log(np.exp(a - m) @ self._block))
-            self.log_alpha = out + log_b
-            if not np.isfinite(np.max(self.log_alpha)):
+            if not np.isfinite(add_and_max(out, log_b)):
                 raise HMMError(f"forward recursion: every state has zero probability at {self.t}")
         self.t += 1
 

@@ -41,9 +41,9 @@ from learning.hmm.entries import EntryEmissions
 from learning.hmm.features import OBS_STEP, CausalFeatures
 from learning.hmm.forward import ForwardFilter, logsumexp
 from learning.hmm.model import HierarchicalModel
+from learning.hmm.stream_kernels import still_window, warm_up
 from learning.hmm.words import REST
 from learning.library import MAX_HOLD_TURN_RAD, MIN_EXTENT_M
-from learning.primitives import geodesic_angles
 
 EVIDENCE_WEIGHT = 0.5  # weight of the log-likelihoods in the posteriors (module docstring)
 # Weight of the skill filters' log-likelihood beside the dictionary's edit distance in
@@ -84,13 +84,11 @@ class ArmSample:
     grip: float
 
 
-def _still(pos: np.ndarray, quat: np.ndarray) -> bool:
+def _still(pos: np.ndarray, quat: np.ndarray, oldest: int = 0) -> bool:
     """Samples (K, 3) m and (K, 4) wxyz are still as a library hold is (`is_still`): the tip
-    within a `MIN_EXTENT_M` box, the tool turned less than `MAX_HOLD_TURN_RAD`."""
-    if float(np.linalg.norm(np.ptp(pos, axis=0))) >= MIN_EXTENT_M:
-        return False
-    q = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-    return bool(geodesic_angles(q, np.broadcast_to(q[0], q.shape)).max() < MAX_HOLD_TURN_RAD)
+    within a `MIN_EXTENT_M` box, the tool turned less than `MAX_HOLD_TURN_RAD` from the
+    sample at index `oldest` (`stream_kernels.still_window`)."""
+    return bool(still_window(pos, quat, oldest, MIN_EXTENT_M, MAX_HOLD_TURN_RAD))
 
 
 class StillTracker:
@@ -113,16 +111,15 @@ class StillTracker:
     def still(self) -> bool:
         if self._n < STILL_WINDOW:
             return False
-        oldest = self._n % STILL_WINDOW
-        return _still(self._pos, np.roll(self._quat, -oldest, axis=0))
+        return _still(self._pos, self._quat, self._n % STILL_WINDOW)
 
 
 def still_at_observations(pos: npt.ArrayLike, quat: npt.ArrayLike, n_obs: int) -> np.ndarray:
     """(n_obs,) `StillTracker.still` at the last sample of each observation (samples (N, 3) m
     and (N, 4) wxyz; an observation is `OBS_STEP` samples), as the streaming recognizer sees
     it."""
-    p = np.asarray(pos, dtype=np.float64)
-    q = np.asarray(quat, dtype=np.float64)
+    p = np.ascontiguousarray(pos, dtype=np.float64)
+    q = np.ascontiguousarray(quat, dtype=np.float64)
     out = np.zeros(n_obs, dtype=bool)
     for i in range(n_obs):
         j = (i + 1) * OBS_STEP  # one past the observation's last sample
@@ -193,6 +190,7 @@ class StreamingRecognizer:
             a: EntryEmissions.build(b, *model.state_kinds(b.symbols), onsets)
             for a, b in self.banks.items()
         }
+        warm_up()
 
     def push(self, samples: Mapping[str, ArmSample]) -> bool:
         """Take one sample per arm; True when it completed an observation."""
