@@ -11,6 +11,7 @@ import textwrap
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -39,6 +40,7 @@ def test_recording_holds_all_channels_at_their_rates(recorded: Path) -> None:
     assert np.diff(rec.states.t) == pytest.approx(0.1)
     assert rec.metadata.rates["force_hz"] == 750.0
     assert rec.metadata.model_sha256 and len(rec.metadata.model_sha256) == 64
+    assert rec.metadata.settings["mujoco_version"] == mujoco.__version__
 
 
 def test_recorded_tip_path_follows_the_script(recorded: Path) -> None:
@@ -65,6 +67,19 @@ def test_replay_notices_a_changed_recording(recorded: Path, tmp_path: Path) -> N
     rec.samples.rows[700:, rec.samples.spec.slice("left/tip_pos")] += 1e-4  # tamper in memory
     report = replay_recording(rec)
     assert report.max_position_error_m == pytest.approx(1e-4, rel=1e-3)
+
+
+def test_replay_names_another_engine(recorded: Path) -> None:
+    rec = load_recording(recorded)
+    same = replay_recording(rec)
+    assert same.engine_matches and same.recorded_mujoco == mujoco.__version__
+    settings = {**rec.metadata.settings, "mujoco_version": "3.0.0"}
+    other = type(rec)(
+        path=rec.path, metadata=rec.metadata.replace(settings=settings), channels=rec.channels
+    )
+    report = replay_recording(other)
+    assert not report.engine_matches
+    assert (report.recorded_mujoco, report.replayed_mujoco) == ("3.0.0", mujoco.__version__)
 
 
 def test_replay_refuses_another_model(recorded: Path) -> None:

@@ -106,6 +106,11 @@ def _run_replay(args: argparse.Namespace) -> int:
             f"force, {report.max_grip_error:.3g} in grip"
             + (" - identical" if report.identical else "")
         )
+        if not report.engine_matches:
+            print(
+                f"recorded with MuJoCo {report.recorded_mujoco}, replayed with "
+                f"{report.replayed_mujoco}: another engine need not reproduce it"
+            )
     return 0
 
 

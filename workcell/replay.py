@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from workcell.exceptions import ReplayError
@@ -29,6 +30,13 @@ class ReplayReport:
     max_force_error_n: float
     max_grip_error: float
     model_matches: bool
+    recorded_mujoco: str | None  # the engine the recording was made with (None: not stored)
+    replayed_mujoco: str
+
+    @property
+    def engine_matches(self) -> bool:
+        """False when the recording names another MuJoCo version than this replay's."""
+        return self.recorded_mujoco in (None, self.replayed_mujoco)
 
     @property
     def identical(self) -> bool:
@@ -98,7 +106,15 @@ def replay_recording(
     n_ticks = int(round((float(t_in[-1]) - start) * 1000.0)) + 1
     for _ in range(max(n_ticks, 0)):
         session.tick()
-    return _compare(samples.rows, samples.spec, collector.table("samples"), start, matches)
+    recorded_mujoco = recording.metadata.settings.get("mujoco_version")
+    return _compare(
+        samples.rows,
+        samples.spec,
+        collector.table("samples"),
+        start,
+        matches,
+        recorded_mujoco=None if recorded_mujoco is None else str(recorded_mujoco),
+    )
 
 
 def _compare(
@@ -107,6 +123,8 @@ def _compare(
     replayed: np.ndarray,
     start: float,
     matches: bool,
+    *,
+    recorded_mujoco: str | None,
 ) -> ReplayReport:
     rec = recorded[recorded[:, 0] >= start - 1e-9]
     n = min(len(rec), len(replayed))
@@ -132,4 +150,6 @@ def _compare(
         max_force_error_n=max(err(f"{a}/force") for a in ARMS),
         max_grip_error=max(err(f"{a}/grip") for a in ARMS),
         model_matches=matches,
+        recorded_mujoco=recorded_mujoco,
+        replayed_mujoco=mujoco.__version__,
     )

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import mujoco
+
 from workcell.model import model_sha256
 from workcell.phantom import PHANTOM_HZ
 from workcell.recording import (
@@ -41,6 +43,8 @@ def open_session_recording(
         "teleop": session.settings.to_dict(),
         "scene": wc.scene_path.name,
         "physics_hz": PHYSICS_HZ,
+        # The same input reproduces a recording only on the same engine (docs/workcell.md).
+        "mujoco_version": mujoco.__version__,
     }
     if wc.thread_pose is not None:
         all_settings["thread_pose"] = wc.thread_pose.to_list()

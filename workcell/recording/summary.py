@@ -51,6 +51,7 @@ class RecordingSummary:
     source: str
     format_version: int
     model_sha256: str | None
+    mujoco_version: str | None  # the engine a session ran on (None: not recorded)
     duration_s: float
     recovered: bool
     recovery_problem: str
@@ -89,6 +90,9 @@ def summarize(recording: Recording) -> RecordingSummary:
         source=meta.source,
         format_version=meta.format_version,
         model_sha256=meta.model_sha256,
+        mujoco_version=(
+            None if (v := meta.settings.get("mujoco_version")) is None else str(v)
+        ),
         duration_s=recording.duration_s,
         recovered=meta.recovered,
         recovery_problem=str(meta.extra.get("recovery_problem", "")),
