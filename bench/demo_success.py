@@ -19,6 +19,7 @@ import json
 import tempfile
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from workcell.demo import DemoResult, run_demos
@@ -34,6 +35,7 @@ def main() -> None:
     parser.add_argument("--keep", type=Path, help="keep the recordings in this directory")
     parser.add_argument("--takes", type=int, default=MAX_TAKES, help="takes at most (1: none)")
     args = parser.parse_args()
+    print(f"MuJoCo {mujoco.__version__} (docs/workcell.md, 'The engine')", flush=True)
     figures: dict[str, float] = {}
     with contextlib.ExitStack() as stack:
         out = str(args.keep) if args.keep else stack.enter_context(tempfile.TemporaryDirectory())
@@ -65,7 +67,8 @@ def main() -> None:
                 f"average, {wall_per_30s:.1f} s wall per 30 s demo per core",
                 flush=True,
             )
-    print(json.dumps({k: round(v, 4) for k, v in figures.items()}))
+    rounded = {k: round(v, 4) for k, v in figures.items()}
+    print(json.dumps({"mujoco_version": mujoco.__version__, **rounded}))
 
 
 if __name__ == "__main__":

@@ -18,6 +18,8 @@ import tempfile
 import threading
 import time
 
+import mujoco
+
 from workcell import thread_scenarios as ts
 from workcell.headless import run_headless_session
 from workcell.workcell import Workcell
@@ -47,6 +49,7 @@ def _rollouts(source: Workcell, threads: int) -> tuple[float, float]:
 
 
 def main() -> None:
+    print(f"MuJoCo {mujoco.__version__} (docs/workcell.md, 'The engine')", flush=True)
     figures: dict[str, float] = {}
     w = Workcell()
     w.step(200)  # let the thread settle on the pad
@@ -88,7 +91,8 @@ def main() -> None:
     base = figures["rtf_resting"]
     for key in ("rtf_winding_scenario", "rtf_wound_physics", "rtf_session"):
         figures[f"{key}_over_resting"] = figures[key] / base
-    print(json.dumps({k: round(float(v), 4) for k, v in figures.items()}))
+    rounded = {k: round(float(v), 4) for k, v in figures.items()}
+    print(json.dumps({"mujoco_version": mujoco.__version__, **rounded}))
 
 
 if __name__ == "__main__":

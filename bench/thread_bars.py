@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 
+import mujoco
+
 from workcell import thread_scenarios as ts
 from workcell.workcell import Workcell
 
@@ -18,6 +20,7 @@ WINDINGS = ((0.008, 2.0), (0.007, 2.5), (0.010, 2.0), (0.010, 2.5))  # (radius m
 
 
 def main() -> None:
+    print(f"MuJoCo {mujoco.__version__} (docs/workcell.md, 'The engine')", flush=True)
     figures: dict[str, float] = {}
     for arm in ("left", "right"):
         monitor = ts.ThreadMonitor(Workcell())
@@ -47,7 +50,8 @@ def main() -> None:
         )
     figures["windings_meeting_bar"] = reached
     figures["windings_run"] = len(WINDINGS)
-    print(json.dumps({k: round(float(v), 4) for k, v in figures.items()}))
+    rounded = {k: round(float(v), 4) for k, v in figures.items()}
+    print(json.dumps({"mujoco_version": mujoco.__version__, **rounded}))
 
 
 if __name__ == "__main__":
