@@ -134,18 +134,16 @@ class GaussianTerms:
         )
 
 
-def log_gaussian(
-    x: np.ndarray,
-    means: np.ndarray,
-    variances: np.ndarray,
-    terms: GaussianTerms | None = None,
-) -> np.ndarray:
-    """(T, S) diagonal-Gaussian log densities of x (T, F) for S states (S, F); `terms`, if
-    given, are `GaussianTerms.of(means, variances)`, computed once by the caller."""
-    x = np.atleast_2d(x)
-    g = GaussianTerms.of(means, variances) if terms is None else terms
-    quad = (x**2) @ g.inv_t - 2.0 * x @ g.scaled_means_t + g.mean_quad
-    return np.asarray(g.const - 0.5 * quad)
+    def log_densities(self, x: np.ndarray) -> np.ndarray:
+        """(T, S) log densities of observations x (T, F)."""
+        x = np.atleast_2d(x)
+        quad = (x**2) @ self.inv_t - 2.0 * x @ self.scaled_means_t + self.mean_quad
+        return np.asarray(self.const - 0.5 * quad)
+
+
+def log_gaussian(x: np.ndarray, means: np.ndarray, variances: np.ndarray) -> np.ndarray:
+    """(T, S) diagonal-Gaussian log densities of x (T, F) for S states (S, F)."""
+    return GaussianTerms.of(means, variances).log_densities(x)
 
 
 def as_hmmlearn(

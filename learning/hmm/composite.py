@@ -23,7 +23,7 @@ from functools import cached_property
 
 import numpy as np
 
-from learning.hmm.character import CharacterHMM, GaussianTerms, as_hmmlearn, log_gaussian
+from learning.hmm.character import CharacterHMM, GaussianTerms, as_hmmlearn
 from learning.hmm.exceptions import HMMError
 from learning.hmm.words import END, REST, START, Run, WordModel
 
@@ -58,12 +58,12 @@ class EmissionTable:
 
     def log_densities(self, x: np.ndarray) -> np.ndarray:
         """(T, G) log densities of observations (T, F), or (G,) for one observation (F,)."""
-        out = log_gaussian(np.atleast_2d(x), self.means, self.variances, self._gaussian_terms)
+        out = self._gaussian_terms.log_densities(x)
         return out[0] if np.ndim(x) == 1 else out
 
     @cached_property
     def _gaussian_terms(self) -> GaussianTerms:
-        """What `log_gaussian` computes from the parameters alone, once per table (the
+        """The Gaussians' terms that do not depend on x, once per table (the
         streaming recognizer evaluates the table 50 times a second per arm)."""
         return GaussianTerms.of(self.means, self.variances)
 

@@ -65,18 +65,12 @@ def causal_push(  # noqa: PLR0917
         st[PF] = a * px + b * px
         st[PF + 1] = a * py + b * py
         st[PF + 2] = a * pz + b * pz
-        for i in range(3):
-            st[VF + i] = 0.0
-            st[AF + i] = 0.0
-            st[JF + i] = 0.0
+        # velocity, acceleration, jerk and the rates stay at 0 (`new_causal_state`)
         st[FF] = a * force[0] + b * force[0]
         st[FF + 1] = a * force[1] + b * force[1]
         st[FF + 2] = a * force[2] + b * force[2]
         st[FM] = math.sqrt(st[FF] * st[FF] + st[FF + 1] * st[FF + 1] + st[FF + 2] * st[FF + 2])
-        st[FRF] = 0.0
         st[GF] = a * grip + b * grip
-        st[GRF] = 0.0
-        st[WF] = 0.0
         for i in range(3):
             st[VOX + i] = math.floor(st[PF + i] / cell_m)
     else:
@@ -137,13 +131,14 @@ def causal_push(  # noqa: PLR0917
     zz = 1.0 - 2.0 * (qx * qx + qy * qy) / (qw * qw + qx * qx + qy * qy + qz * qz)
     tilt = math.acos(min(1.0, max(-1.0, -zz)))
     st[N_SAMPLES] = n + 1.0
-    sums += _features(st, tilt)
+    _add_features(st, tilt, sums)
     return n + 1.0
 
 
 @njit(cache=True)
-def _features(st, tilt):
-    """The 11 per-sample features (`FEATURE_NAMES` order) of a state after its sample."""
+def _add_features(st, tilt, sums):
+    """Add the 11 per-sample features (`FEATURE_NAMES` order) of a state after its sample to
+    sums (11,)."""
     vx, vy, vz = st[VF], st[VF + 1], st[VF + 2]
     ax, ay, az = st[AF], st[AF + 1], st[AF + 2]
     jx, jy, jz = st[JF], st[JF + 1], st[JF + 2]
@@ -152,19 +147,17 @@ def _features(st, tilt):
     c2 = cx * cx + cy * cy + cz * cz
     kappa = math.sqrt(c2) / (speed * speed + V0 * V0) ** 1.5
     tau = (cx * jx + cy * jy + cz * jz) / (c2 + C0)
-    out = np.empty(11)
-    out[0] = math.log(speed + V0)
-    out[1] = math.log1p(kappa / KAPPA_SCALE)
-    out[2] = math.log1p(abs(tau) / KAPPA_SCALE)
-    out[3] = math.log1p(st[FM])
-    out[4] = math.asinh(st[FRF] / FORCE_RATE_SCALE)
-    out[5] = st[GF]
-    out[6] = vz
-    out[7] = st[TURN_VALUE]
-    out[8] = math.asinh(st[GRF] / GRIP_RATE_SCALE)
-    out[9] = math.log(st[WF] + W0)
-    out[10] = tilt
-    return out
+    sums[0] += math.log(speed + V0)
+    sums[1] += math.log1p(kappa / KAPPA_SCALE)
+    sums[2] += math.log1p(abs(tau) / KAPPA_SCALE)
+    sums[3] += math.log1p(st[FM])
+    sums[4] += math.asinh(st[FRF] / FORCE_RATE_SCALE)
+    sums[5] += st[GF]
+    sums[6] += vz
+    sums[7] += st[TURN_VALUE]
+    sums[8] += math.asinh(st[GRF] / GRIP_RATE_SCALE)
+    sums[9] += math.log(st[WF] + W0)
+    sums[10] += tilt
 
 
 @njit(cache=True)
