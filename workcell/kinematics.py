@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workcell.exact import dot
+
 ROLL, WRIST_PITCH, WRIST_YAW = 3, 4, 5
 JOINT_MARGIN = 1e-3  # rad or m kept inside each joint range, so targets never press a stop
 
@@ -59,10 +61,10 @@ class IkResult:
 
 def forward(geom: InstrumentGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Tip position (3,) metres and world-from-tip rotation (3, 3) for joints q (6,)."""
-    r_shaft = geom.base_rotation @ rot_y(q[0]) @ rot_x(q[1])
+    r_shaft = dot(dot(geom.base_rotation, rot_y(q[0])), rot_x(q[1]))
     wrist = geom.trocar + r_shaft[:, 2] * q[2]
-    r_tip = r_shaft @ rot_z(q[3]) @ rot_x(q[4]) @ rot_y(q[5])
-    return wrist + r_tip @ geom.tip_offset, r_tip
+    r_tip = dot(dot(dot(r_shaft, rot_z(q[3])), rot_x(q[4])), rot_y(q[5]))
+    return wrist + dot(r_tip, geom.tip_offset), r_tip
 
 
 def inverse(
@@ -77,15 +79,15 @@ def inverse(
     Joints outside their ranges are clamped (the returned flag says so). Roll is taken as the
     equivalent angle nearest to `previous_roll`, so the shaft never spins through 2 pi.
     """
-    wrist = tip_pos - tip_rot @ geom.tip_offset
-    v = geom.base_rotation.T @ (wrist - geom.trocar)
+    wrist = tip_pos - dot(tip_rot, geom.tip_offset)
+    v = dot(geom.base_rotation.T, wrist - geom.trocar)
     vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
     insertion = math.sqrt(vx * vx + vy * vy + vz * vz)
     scale = 1.0 / max(insertion, 1e-9)
     pitch = -math.asin(min(1.0, max(-1.0, vy * scale)))
     yaw = math.atan2(vx, vz)
-    r_shaft = geom.base_rotation @ rot_y(yaw) @ rot_x(pitch)
-    m = (r_shaft.T @ tip_rot).tolist()  # = Rz(roll) Rx(wp) Ry(wy)
+    r_shaft = dot(dot(geom.base_rotation, rot_y(yaw)), rot_x(pitch))
+    m = dot(r_shaft.T, tip_rot).tolist()  # = Rz(roll) Rx(wp) Ry(wy)
     wrist_pitch = math.asin(min(1.0, max(-1.0, m[2][1])))
     roll = math.atan2(-m[0][1], m[1][1])
     wrist_yaw = math.atan2(-m[2][0], m[2][2])

@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from workcell.exact import dot, norm
+
 CLOSURE_DEPTH = 0.05  # m below the pad where the closure joins the two ends
 PROJECTIONS = (  # generic viewing directions (not along any axis or the closure's verticals)
     (0.21, 0.13, 0.97),
@@ -41,12 +43,12 @@ def _crossings(loop: np.ndarray, view: np.ndarray) -> list[tuple[float, float]]:
 
     Positions are segment index + fraction along it.
     """
-    view = view / np.linalg.norm(view)
+    view = view / norm(view)
     e1 = np.cross(view, [1.0, 0.0, 0.0])
-    e1 /= np.linalg.norm(e1)
+    e1 /= norm(e1)
     e2 = np.cross(view, e1)
-    xy = np.column_stack([loop @ e1, loop @ e2])
-    height = loop @ view
+    xy = np.column_stack([dot(loop, e1), dot(loop, e2)])
+    height = dot(loop, view)
     a, b = xy, np.roll(xy, -1, axis=0)
     ha, hb = height, np.roll(height, -1)
     d = b - a
@@ -125,12 +127,12 @@ def threaded_determinant(
     p = np.asarray(nodes, dtype=float)
     c = np.asarray(pivot, dtype=float)
     z = np.asarray(axis, dtype=float)
-    on_axis = c + float((p[held] - c) @ z) * z
+    on_axis = c + float(dot(p[held] - c, z)) * z
     top = c - THREADED_ABOVE * z
     risen = top + [0.0, 0.0, THREADED_RISE]
     away = c - p[0]
     away[2] = 0.0
-    away /= max(float(np.linalg.norm(away)), 1e-12)
+    away /= max(float(norm(away)), 1e-12)
     curve = np.vstack([p[: held + 1], on_axis, top, risen, risen + THREADED_AWAY * away])
     loop = close_through_pad(curve)
     return min(knot_determinant(loop, view=v) for v in PROJECTIONS)

@@ -17,6 +17,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from workcell.exact import sin
 from workcell.exceptions import InputError
 
 PHANTOM_HZ = 1000.0  # device polling rate, as on the real system
@@ -144,7 +145,7 @@ class Tremor:
 
     def offset(self, t: float) -> np.ndarray:
         """(3,) tremor displacement at time t, metres."""
-        waves = np.sin(2 * np.pi * self._freqs * t + self._phases)
+        waves = sin(2 * np.pi * self._freqs * t + self._phases)
         return self.amplitude_m * (self._weights * waves).sum(axis=1)
 
 

@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
+from workcell.exact import dot
 from workcell.kinematics import IkResult
 from workcell.model import ARMS
 from workcell.phantom import DeviceSnapshot, PhantomDevice
@@ -170,7 +171,7 @@ class TeleopSession:
         parts: list[np.ndarray | list[float]] = [[t]]
         for arm in ARMS:
             pos, quat = wc.tip_pose(arm)
-            if np.dot(quat, self._last_quat[arm]) < 0:  # keep the sign continuous in time
+            if dot(quat, self._last_quat[arm]) < 0:  # keep the sign continuous in time
                 quat = -quat
             self._last_quat[arm] = quat
             parts += [

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from workcell.exact import dot
 from workcell.phantom import PhantomSample
 from workcell.workcell import mat_to_quat, quat_to_mat
 
@@ -95,7 +96,7 @@ class ArmTeleop:
                     self._anchor_tip_pos = self.tip_position.copy()
                     self._anchor_tip_rot = self.tip_rotation.copy()
                     self._engaged = True
-                delta = DEVICE_TO_WORLD @ (sample.position - self._anchor_device_pos)
+                delta = dot(DEVICE_TO_WORLD, sample.position - self._anchor_device_pos)
                 wanted = self._anchor_tip_pos + self.settings.scale * delta
                 lo, hi = self.settings.workspace_min, self.settings.workspace_max
                 inside = [
@@ -103,8 +104,11 @@ class ArmTeleop:
                 ]
                 self.tip_position = np.array(inside)
                 clamped = inside != wanted.tolist()
-                turn = DEVICE_TO_WORLD @ device_rot @ self._anchor_device_rot.T @ DEVICE_TO_WORLD.T
-                self.tip_rotation = turn @ self._anchor_tip_rot
+                turn = dot(
+                    dot(dot(DEVICE_TO_WORLD, device_rot), self._anchor_device_rot.T),
+                    DEVICE_TO_WORLD.T,
+                )
+                self.tip_rotation = dot(turn, self._anchor_tip_rot)
         return TipCommand(
             self.tip_position.copy(), mat_to_quat(self.tip_rotation), self.grip_closed, clamped
         )
@@ -156,6 +160,6 @@ def device_pose_for_tip(
     Returns:
         Stylus position (3,) metres and rotation (3, 3), device frame.
     """
-    position = DEVICE_TO_WORLD.T @ ((np.asarray(tip[0]) - anchor_tip[0]) / settings.scale)
-    turn = np.asarray(tip[1]) @ np.asarray(anchor_tip[1]).T
-    return position, DEVICE_TO_WORLD.T @ turn @ DEVICE_TO_WORLD
+    position = dot(DEVICE_TO_WORLD.T, (np.asarray(tip[0]) - anchor_tip[0]) / settings.scale)
+    turn = dot(tip[1], np.asarray(anchor_tip[1]).T)
+    return position, dot(dot(DEVICE_TO_WORLD.T, turn), DEVICE_TO_WORLD)

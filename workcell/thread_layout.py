@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from workcell.exact import arctan2, cos, norm, sin
 from workcell.exceptions import InputError
 
 PAD_HALF_SIZE = (0.10, 0.07)  # m, footprint of the tissue pad (scene.xml)
@@ -39,7 +40,7 @@ def default_pose(model: mujoco.MjModel) -> ThreadPose:
     return ThreadPose(
         float(model.body_pos[anchor.id][0]),
         float(model.body_pos[anchor.id][1]),
-        float(np.arctan2(direction[1], direction[0])),
+        float(arctan2(direction[1], direction[0])),
     )
 
 
@@ -58,9 +59,9 @@ def apply_pose(model: mujoco.MjModel, data: mujoco.MjData, pose: ThreadPose) -> 
     ) >= 0:
         beads.append(b)
     nodes0 = model.body_pos[[anchor, *beads]]
-    spacing = np.linalg.norm(np.diff(nodes0, axis=0), axis=1)
+    spacing = norm(np.diff(nodes0, axis=0), axis=1)
     along = np.concatenate([[0.0], np.cumsum(spacing)])
-    direction = np.array([np.cos(pose.heading), np.sin(pose.heading), 0.0])
+    direction = np.array([cos(pose.heading), sin(pose.heading), 0.0])
     start = np.array([pose.x, pose.y, nodes0[0, 2]])
     nodes = start + along[:, None] * direction
     hx, hy = PAD_HALF_SIZE

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from workcell.exact import norm
+
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 
 
@@ -53,7 +55,7 @@ class ThreadParameters:
 def node_positions(p: ThreadParameters) -> np.ndarray:
     """Rest positions of the N+1 nodes, (N+1, 3) metres, lying straight on the pad."""
     heading = np.array([*p.heading, 0.0])
-    heading /= np.linalg.norm(heading)
+    heading /= norm(heading)
     s = np.arange(p.segments + 1) * p.segment_length
     return np.asarray(p.anchor)[None, :] + s[:, None] * heading[None, :]
 

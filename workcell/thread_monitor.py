@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from workcell.exact import dot
 from workcell.exceptions import InputError
 from workcell.thread_layout import PAD_HALF_SIZE
 from workcell.winding import winding_turns
@@ -96,7 +97,7 @@ def jaw_frames(workcell: Workcell, arm: str) -> list[JawFrame]:
 
 def inside_jaw(points: np.ndarray, jaw: JawFrame, margin: float = 0.0) -> np.ndarray:
     """Which points (K, 3) lie inside the jaw (its back shrunk by `margin` m), (K,) bool."""
-    p = (points - jaw.origin) @ jaw.rotation
+    p = dot(points - jaw.origin, jaw.rotation)
     y = p[:, 1] - JAW_BACK_OFFSET
     r = JAW_BACK_RADIUS - margin
     in_length = (p[:, 2] > margin) & (p[:, 2] < JAW_LENGTH - margin)
@@ -106,7 +107,7 @@ def inside_jaw(points: np.ndarray, jaw: JawFrame, margin: float = 0.0) -> np.nda
 
 def inside_closed_jaws(points: np.ndarray, jaw: JawFrame, margin: float = 0.0) -> np.ndarray:
     """Points inside the hull of both closed jaws (a rounded rod), given the upper jaw's frame."""
-    p = (points - jaw.origin) @ jaw.rotation
+    p = dot(points - jaw.origin, jaw.rotation)
     y = np.maximum(np.abs(p[:, 1]) - JAW_BACK_OFFSET, 0.0)
     r = JAW_BACK_RADIUS - margin
     in_length = (p[:, 2] > margin) & (p[:, 2] < JAW_LENGTH - margin)
@@ -122,7 +123,7 @@ def chord_points(nodes: np.ndarray) -> np.ndarray:
 
 def held_beads(beads: np.ndarray, jaw: JawFrame, radius: float) -> np.ndarray:
     """Indices (into `beads`) of beads pinched between a pair of jaws, given the upper jaw."""
-    p = (beads - jaw.origin) @ jaw.rotation
+    p = dot(beads - jaw.origin, jaw.rotation)
     between = (np.abs(p[:, 1]) < JAW_BACK_OFFSET + radius) & (np.abs(p[:, 0]) < JAW_BACK_RADIUS)
     return np.flatnonzero(between & (p[:, 2] > 0.0) & (p[:, 2] < JAW_LENGTH))
 

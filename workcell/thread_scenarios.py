@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workcell.exact import dot, norm
 from workcell.exceptions import InputError
 from workcell.tasks import primitives as p
 from workcell.tasks.direct import run_direct
@@ -24,7 +25,7 @@ FORCE_GAIN = 0.02  # m/(N s), integral gain holding a pull force (about 230 N/m 
 def bead_in_tip_frame(workcell: Workcell, arm: str, bead_body: int) -> np.ndarray:
     """(3,) position of a bead in `arm`'s tip frame, metres."""
     pos, quat = workcell.tip_pose(arm)
-    return quat_to_mat(quat).T @ (workcell.data.xpos[bead_body] - pos)
+    return dot(quat_to_mat(quat).T, workcell.data.xpos[bead_body] - pos)
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,7 @@ def pull_until(
     anchor = w.data.xpos[monitor.layout.anchor_body]
     away = pos - anchor
     away[2] = 0.0
-    away /= np.linalg.norm(away)
+    away /= norm(away)
     start = pos.copy()
     travel = 0.0
     recent: list[float] = []
@@ -112,7 +113,7 @@ def pull_until(
             )
         w.set_target(arm, start + travel * away, quat, grip_closed=True)
         monitor.step()
-        recent = [*recent[-19:], float(np.linalg.norm(w.tip_force(arm)))]
+        recent = [*recent[-19:], float(norm(w.tip_force(arm)))]
         if len(recent) == 20 and np.mean(recent) >= force:
             break
     offset0 = bead_in_tip_frame(w, arm, bead)
@@ -122,10 +123,10 @@ def pull_until(
         travel += FORCE_GAIN * (force - float(np.mean(recent))) * 1e-3
         w.set_target(arm, start + travel * away, quat, grip_closed=True)
         monitor.step()
-        recent = [*recent[-19:], float(np.linalg.norm(w.tip_force(arm)))]
+        recent = [*recent[-19:], float(norm(w.tip_force(arm)))]
         forces.append(recent[-1])
         stretch = max(stretch, monitor.layout.stretch(w, grasp.bead_index))
-    drift = np.linalg.norm(bead_in_tip_frame(w, arm, bead) - offset0)
+    drift = norm(bead_in_tip_frame(w, arm, bead) - offset0)
     return PullResult(
         float(np.mean(forces)),
         float(np.min(forces)),

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from workcell.exact import arctan2, dot, norm, wrap_angle
+
 WINDING_RADIUS = 0.005  # m: thread nodes farther from the jaw axis do not count as wound
 WINDING_MARGIN = 0.003  # m: axial slack beyond the jaws within which nodes still count
 
@@ -34,22 +36,22 @@ def winding_turns(
         Turns, positive counter-clockwise about `axis_direction`.
     """
     axis = np.asarray(axis_direction, dtype=float)
-    axis = axis / np.linalg.norm(axis)
+    axis = axis / norm(axis)
     rel = np.asarray(nodes, dtype=float) - np.asarray(axis_point, dtype=float)
-    along = rel @ axis
+    along = dot(rel, axis)
     radial = rel - along[:, None] * axis
     e1 = np.cross(axis, [1.0, 0.0, 0.0])
-    if np.linalg.norm(e1) < 0.1:
+    if norm(e1) < 0.1:
         e1 = np.cross(axis, [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
+    e1 /= norm(e1)
     e2 = np.cross(axis, e1)
-    angle = np.arctan2(radial @ e2, radial @ e1)
+    angle = arctan2(dot(radial, e2), dot(radial, e1))
     lo, hi = axial_range
     near = (
-        (np.linalg.norm(radial, axis=1) < radius)
+        (norm(radial, axis=1) < radius)
         & (along > lo - WINDING_MARGIN)
         & (along < hi + WINDING_MARGIN)
     )
     both = near[:-1] & near[1:]
-    sweep = np.angle(np.exp(1j * (angle[1:] - angle[:-1])))  # wrapped to (-pi, pi]
+    sweep = wrap_angle(angle[1:] - angle[:-1])  # by whole turns, to [-pi, pi]
     return float(np.sum(sweep[both]) / (2 * np.pi))

@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from workcell.exact import dot, norm
 from workcell.exceptions import InputError
 from workcell.kinematics import IkResult, InstrumentGeometry, inverse
 from workcell.model import ARMS, ArmIndices, arm_indices, default_scene_path, load_model
@@ -46,7 +47,7 @@ def quat_to_mat(quat_wxyz: npt.ArrayLike) -> np.ndarray:
     """(3, 3) rotation of a unit quaternion (w, x, y, z); the quaternion is normalized first."""
     q = np.asarray(quat_wxyz, dtype=float)
     mat = np.empty(9)
-    mujoco.mju_quat2Mat(mat, q / np.linalg.norm(q))
+    mujoco.mju_quat2Mat(mat, q / norm(q))
     return mat.reshape(3, 3)
 
 
@@ -260,6 +261,6 @@ class Workcell:
         raw = self.data.sensordata[ix.force_sensor_adr : ix.force_sensor_adr + 3]
         site_rot = self.data.site_xmat[ix.gauge_site].reshape(3, 3)
         weight = self.model.body_subtreemass[ix.wrist_body] * self.model.opt.gravity
-        external_world = -(site_rot @ raw) - weight
+        external_world = -dot(site_rot, raw) - weight
         shaft_rot = self.data.xmat[self._shaft_body[arm]].reshape(3, 3)
-        return shaft_rot.T @ external_world
+        return dot(shaft_rot.T, external_world)

@@ -31,6 +31,7 @@ from collections.abc import Generator, Iterator
 
 import numpy as np
 
+from workcell.exact import arctan2, cos, dot, norm, sin
 from workcell.kinematics import inverse
 from workcell.knot_check import threaded_determinant
 from workcell.tasks.motions import (
@@ -108,7 +109,7 @@ ABOVE_BEAD = 0.008  # m above a bead before descending on it
 
 
 def _heading(v: np.ndarray) -> float:
-    return float(np.arctan2(v[1], v[0]))
+    return float(arctan2(v[1], v[0]))
 
 
 def _yaw_of(rotation: np.ndarray) -> float:
@@ -175,8 +176,8 @@ def loop_beads(ctx: TaskContext, arm: str) -> np.ndarray:
     nodes = ctx.layout.nodes(ctx.workcell)
     pivot, z = winding_axis(ctx.workcell, arm)
     rel = nodes - pivot
-    along = rel @ z
-    radial = np.linalg.norm(rel - along[:, None] * z, axis=1)
+    along = dot(rel, z)
+    radial = norm(rel - along[:, None] * z, axis=1)
     near = (radial < LOOP_RADIUS) & (along > -0.002) & (along < JAW_LENGTH + 0.003)
     return np.flatnonzero(near[1:]) + 1
 
@@ -197,7 +198,7 @@ def _tail_line(ctx: TaskContext) -> tuple[np.ndarray, np.ndarray]:
     nodes = ctx.layout.nodes(ctx.workcell)
     d = nodes[-1] - nodes[-1 - TAIL_BEADS]
     d[2] = 0.0
-    return nodes[-1].copy(), d / np.linalg.norm(d)
+    return nodes[-1].copy(), d / norm(d)
 
 
 def _watching(
@@ -207,7 +208,7 @@ def _watching(
     forces: list[float] = []
     for _ in motion:
         yield
-        forces.append(float(np.linalg.norm(ctx.workcell.tip_force(arm))))
+        forces.append(float(norm(ctx.workcell.tip_force(arm))))
     return forces
 
 
@@ -239,7 +240,7 @@ def grasp_tail(holder: str, wound: str) -> Phase:
             ctx.step("slacken")
             toward = winding_axis(ctx.workcell, wound)[0] - held.position
             toward[2] = 0.0
-            toward /= max(float(np.linalg.norm(toward)), 1e-9)
+            toward /= max(float(norm(toward)), 1e-9)
             motion = move(ctx, holder, held.position + SLACK_STEP * toward, None, 0.3)
             forces = yield from _watching(ctx, holder, motion)
         for _ in range(TAIL_TRIES):
@@ -254,7 +255,7 @@ def grasp_tail(holder: str, wound: str) -> Phase:
                 # servo the bead before the end onto the middle of the open jaws
                 pivot, z = winding_axis(ctx.workcell, wound)
                 miss = pivot - ctx.bead_position(ctx.layout.segments - 1)
-                miss -= (miss @ z) * z
+                miss -= dot(miss, z) * z
                 miss[2] = 0.0
                 yield from move(ctx, holder, held.position + miss, None, 0.35)
             yield from move(ctx, holder, held.position + [0.0, 0.0, TAIL_LIFT], None, 0.3)
@@ -287,10 +288,10 @@ def _fork_pose(
     w = ctx.workcell
     across = quat_to_mat(w.tip_pose(wound)[1])[:, 0]  # the held thread lies along this axis
     across[2] = 0.0
-    across /= np.linalg.norm(across)
+    across /= norm(across)
     nodes = ctx.layout.nodes(w)
     grasp = max(_held(ctx, wound), default=ctx.layout.segments - 1)
-    if (nodes[max(grasp - 2, 1)] - nodes[grasp]) @ across < 0:
+    if dot(nodes[max(grasp - 2, 1)] - nodes[grasp], across) < 0:
         across = -across
     roll = float(w.joint_positions(holder)[3])
     for tilt in FORK_TILTS:
@@ -300,7 +301,7 @@ def _fork_pose(
             # its stop where the other does not
             for flip in (1.0, -1.0):
                 side = flip * np.array([-across[1], across[0], 0.0])
-                z = sign * np.cos(tilt) * across - np.array([0.0, 0.0, np.sin(tilt)])
+                z = sign * cos(tilt) * across - np.array([0.0, 0.0, sin(tilt)])
                 rotation = np.column_stack([np.cross(side, z), side, z])
                 tip = crossing + (JAW_PIVOT - fork_at) * z
                 if not inverse(w.geometry[holder], tip, rotation, previous_roll=roll).limited:
@@ -315,7 +316,7 @@ def _standing_bead(ctx: TaskContext, wound: str) -> int:
     from it (horizontally) and lies on the pad."""
     nodes = ctx.layout.nodes(ctx.workcell)
     pivot = winding_axis(ctx.workcell, wound)[0]
-    distance = np.linalg.norm((nodes - pivot)[:, :2], axis=1)
+    distance = norm((nodes - pivot)[:, :2], axis=1)
     tail = int(ctx.notes.get("tail_bead", ctx.layout.segments - 4))
     near = np.flatnonzero(distance[:tail] < STANDING_NEAR)
     knot = int(near[0]) if len(near) else tail // 2
@@ -409,7 +410,7 @@ def tighten(holder: str, wound: str) -> Phase:
         a, b = ctx.targets[holder].position, ctx.targets[wound].position
         apart = b - a
         apart[2] = 0.0
-        apart /= max(float(np.linalg.norm(apart)), 1e-9)
+        apart /= max(float(norm(apart)), 1e-9)
         # the wound arm comes down to the knot's height first, so both pull along the pad
         low = b.copy()
         low[2] = a[2] + 0.004
@@ -422,7 +423,7 @@ def tighten(holder: str, wound: str) -> Phase:
         ctx.step("pull")
         for k in range(round(ctx.duration(TIGHTEN_TIME) * 1000)):
             for arm in (holder, wound):
-                force = float(np.linalg.norm(w.tip_force(arm)))
+                force = float(norm(w.tip_force(arm)))
                 travel[arm] += TIGHTEN_GAIN * (TIGHTEN_FORCE - force) * 1e-3 * 20
                 travel[arm] = float(np.clip(travel[arm], 0.0, TIGHTEN_MAX_TRAVEL))
                 ctx.targets[arm].position = starts[arm] + signs[arm] * travel[arm] * apart

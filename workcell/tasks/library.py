@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from workcell.exact import norm
 from workcell.knot_check import close_through_pad, knot_determinant, thread_is_knotted
 from workcell.tasks import knot_phases as k
 from workcell.tasks import primitives as p
@@ -53,9 +54,9 @@ def _taut_in(arm: str, other: str) -> Callable[[TaskContext], dict[str, Any]]:
         )
         straightness = 0.0
         if bead is not None:
-            chord = float(np.linalg.norm(nodes[bead] - nodes[0]))
+            chord = float(norm(nodes[bead] - nodes[0]))
             straightness = chord / float(ctx.layout.rest_lengths[:bead].sum())
-        force = float(np.linalg.norm(ctx.workcell.tip_force(arm)))
+        force = float(norm(ctx.workcell.tip_force(arm)))
         success = bead is not None and not other_holds and straightness >= TAUT_STRAIGHTNESS
         return {
             "success": bool(success),

@@ -11,6 +11,7 @@ from collections.abc import Iterator
 import numpy as np
 import numpy.typing as npt
 
+from workcell.exact import arccos, cos, dot, norm, sin
 from workcell.tasks.operator import TICK_S, TaskContext
 from workcell.workcell import mat_to_quat, quat_to_mat
 
@@ -26,20 +27,20 @@ def jaws_down(yaw: float, *, tilt: npt.ArrayLike | None = None) -> np.ndarray:
     the heading of the grasped thread, rad about world z from world x.
     """
     z = np.array([0.0, 0.0, -1.0]) if tilt is None else np.asarray(tilt, dtype=float)
-    z = z / np.linalg.norm(z)
-    x = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    x = x - (x @ z) * z
-    x /= np.linalg.norm(x)
+    z = z / norm(z)
+    x = np.array([cos(yaw), sin(yaw), 0.0])
+    x = x - dot(x, z) * z
+    x /= norm(x)
     return np.column_stack([x, np.cross(z, x), z])
 
 
 def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    if q0 @ q1 < 0:
+    if dot(q0, q1) < 0:
         q1 = -q1
-    angle = float(np.arccos(min(1.0, float(q0 @ q1))))
+    angle = float(arccos(min(1.0, float(dot(q0, q1)))))
     if angle < 1e-9:
         return q1
-    return (np.sin((1 - s) * angle) * q0 + np.sin(s * angle) * q1) / np.sin(angle)
+    return (sin((1 - s) * angle) * q0 + sin(s * angle) * q1) / sin(angle)
 
 
 def _ticks(ctx: TaskContext, nominal_s: float) -> int:

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from workcell.exact import arctan2, cos, norm, sin
 from workcell.kinematics import inverse
 from workcell.tasks.motions import (
     CLOSE_TIME,
@@ -53,7 +54,7 @@ def thread_heading(ctx: TaskContext, bead: int) -> float:
     """Heading (rad about z) from bead `bead` toward the stitch side of the thread, now."""
     nodes = ctx.layout.nodes(ctx.workcell)
     d = nodes[bead - 1] - nodes[min(bead + 1, len(nodes) - 1)]
-    return float(np.arctan2(d[1], d[0]))
+    return float(arctan2(d[1], d[0]))
 
 
 def grasp(arm: str, bead: int, *, approach_turn: float = 0.0) -> Phase:
@@ -81,7 +82,7 @@ def lift(arm: str, *, height: float = 0.006, slack: float = 0.004) -> Phase:
 
     def phase(ctx: TaskContext) -> Iterator[None]:
         yaw = ctx.notes.get(f"grasp_yaw_{arm}", 0.0)
-        toward = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        toward = np.array([cos(yaw), sin(yaw), 0.0])
         goal = ctx.targets[arm].position + [0.0, 0.0, height] + slack * toward
         yield from move(ctx, arm, goal, None, 0.5)
 
@@ -109,11 +110,11 @@ def place_jaws(
             cx, cy = ctx.variation.to_world(centre_xy)
             beads = ctx.layout.nodes(ctx.workcell)[:, :2]
             reach = np.array([cx, cy]) - beads[0]
-            if np.linalg.norm(reach) > max_from_stitch:
-                cx, cy = beads[0] + reach * (max_from_stitch / np.linalg.norm(reach))
+            if norm(reach) > max_from_stitch:
+                cx, cy = beads[0] + reach * (max_from_stitch / norm(reach))
             gap = np.array([cx, cy]) - beads
-            nearest = int(np.argmin(np.linalg.norm(gap, axis=1)))
-            distance = float(np.linalg.norm(gap[nearest]))
+            nearest = int(np.argmin(norm(gap, axis=1)))
+            distance = float(norm(gap[nearest]))
             if distance < keep_clear:
                 away = gap[nearest] / max(distance, 1e-9)
                 cx, cy = beads[nearest] + keep_clear * away
@@ -156,8 +157,8 @@ def carry(
             room = float(ctx.layout.rest_lengths[:bead].sum()) - slack
             horizontal = np.sqrt(max(room**2 - (height - stitch[2]) ** 2, 0.0))
             reach = xy - stitch[:2]
-            if np.linalg.norm(reach) > horizontal:
-                xy = stitch[:2] + reach * (horizontal / np.linalg.norm(reach))
+            if norm(reach) > horizontal:
+                xy = stitch[:2] + reach * (horizontal / norm(reach))
         yield from move(ctx, arm, [xy[0], xy[1], height], None, nominal_s)
 
     return phase
@@ -199,9 +200,9 @@ def pull_taut(
         stitch = ctx.layout.nodes(ctx.workcell)[0]
         length = float(ctx.layout.rest_lengths[:bead].sum())
         tip = ctx.targets[arm].position
-        h = float(np.arctan2(tip[1] - stitch[1], tip[0] - stitch[0])) + swing
+        h = float(arctan2(tip[1] - stitch[1], tip[0] - stitch[0])) + swing
         reach = np.sqrt(max((length + extra) ** 2 - height**2, 0.0))
-        goal = stitch + reach * np.array([np.cos(h), np.sin(h), 0.0])
+        goal = stitch + reach * np.array([cos(h), sin(h), 0.0])
         goal[2] = height
         yield from move(ctx, arm, goal, None, 1.2)
         yield from hold(ctx, 0.5)
@@ -273,7 +274,7 @@ def wind(
         lead = (1 - kappa) * sweep / 2
 
         def pose(phi: float, h: float) -> tuple[np.ndarray, float]:
-            pos = np.array([cx + r * np.cos(phi), cy + r * np.sin(phi), h])
+            pos = np.array([cx + r * cos(phi), cy + r * sin(phi), h])
             return pos, az0 + np.pi + lead + kappa * (phi - az0)
 
         # whole turns between the grasp's yaw and the circle's: read at the unshifted start and

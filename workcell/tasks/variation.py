@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workcell.exact import cos, sin
 from workcell.thread_layout import ThreadPose
 
 FRAME_ROTATION_MAX = np.deg2rad(45.0)  # rad, task frame rotation about the vertical
@@ -50,7 +51,7 @@ class Variation:
         return cls(
             seed=seed,
             frame_rotation=float(rng.uniform(-rotation_max, rotation_max)),
-            frame_offset=(float(radius * np.cos(angle)), float(radius * np.sin(angle))),
+            frame_offset=(float(radius * cos(angle)), float(radius * sin(angle))),
             speed=float(rng.uniform(*SPEED_RANGE)),
             tremor_m=float(rng.uniform(*TREMOR_RANGE)),
             thread_shift=(
@@ -74,7 +75,7 @@ class Variation:
 
         The frame turns by `frame_rotation` about TASK_ORIGIN and moves by `frame_offset`.
         """
-        c, s = np.cos(self.frame_rotation), np.sin(self.frame_rotation)
+        c, s = cos(self.frame_rotation), sin(self.frame_rotation)
         x, y = float(xy[0]) - TASK_ORIGIN[0], float(xy[1]) - TASK_ORIGIN[1]
         return np.array(
             [
