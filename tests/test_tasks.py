@@ -71,6 +71,25 @@ def test_recording_carries_labels_in_phase_order(handovers: list[DemoResult]) ->
     assert rec.metadata.settings["variation"]["seed"] == 3
 
 
+def test_pull_taut_step_ends_with_its_move_and_the_hold_is_unlabelled(
+    handovers: list[DemoResult],
+) -> None:
+    rec = load_recording(handovers[0].path)
+    labels = rec.metadata.labels
+    phase = next(p for p in labels["phases"] if p["name"] == "pull_taut")
+    (step,) = (s for s in labels["steps"] if s["name"] == "pull_taut")
+    assert step["start_s"] == phase["start_s"]
+    hold_s = phase["end_s"] - step["end_s"]
+    move_s = step["end_s"] - step["start_s"]
+    assert hold_s / move_s == pytest.approx(0.5 / 1.2, abs=0.01)  # nominal 0.5 s after 1.2 s
+    t = rec.samples.t
+    tip = rec.samples.field("right/tip_pos")
+    held = (t >= step["end_s"]) & (t <= phase["end_s"])
+    moved = (t >= step["start_s"]) & (t <= step["end_s"])
+    assert np.ptp(tip[held], axis=0).max() < 0.001  # metres: the hold does not move
+    assert np.linalg.norm(tip[moved][-1] - tip[moved][0]) > 0.005  # the step does
+
+
 def test_two_seeds_differ_visibly_in_time_and_space(handovers: list[DemoResult]) -> None:
     a, b = (load_recording(r.path) for r in handovers)
     assert abs(a.duration_s - b.duration_s) > 0.2  # seconds

@@ -193,7 +193,8 @@ def pull_taut(
     arm: str, *, swing: float = 0.0, extra: float = 0.003, height: float = 0.010
 ) -> Phase:
     """Draw the held thread straight from the stitch: to `extra` m beyond the held length from
-    the stitch, in the direction of the tip turned by `swing` rad about the stitch; then hold."""
+    the stitch, in the direction of the tip turned by `swing` rad about the stitch; then hold
+    0.5 s (nominal), a wait: the step's label ends with the move."""
 
     def phase(ctx: TaskContext) -> Iterator[None]:
         bead = held_bead(ctx, arm) or ctx.layout.segments // 2
@@ -205,6 +206,7 @@ def pull_taut(
         goal = stitch + reach * np.array([cos(h), sin(h), 0.0])
         goal[2] = height
         yield from move(ctx, arm, goal, None, 1.2)
+        ctx.wait()  # the thread is taut: hold it so (no motion, so no step label)
         yield from hold(ctx, 0.5)
 
     return phase
