@@ -6,7 +6,9 @@ normalized to 30 s of recorded demonstration on one core (the issue's bar: 10 s 
 wall time includes the takes performed again, `workcell/tasks/rehearsal.py`). Beside the
 success rate, the rate without a retake (every checked stretch passed at its first take: the
 demonstrations that tie as they would with `--takes 1`, the checks being ones every tie passes)
-and the retakes per demo. Ends with one line of JSON. Usage: python bench/demo_success.py
+and the retakes per demo; and the rate's exact (Clopper-Pearson) 95 % interval, since the
+knots' outcomes are chaotic in the last bits of the arithmetic and 20 seeds leave about +-20
+points of doubt. Ends with one line of JSON. Usage: python bench/demo_success.py
 [--seeds 20] [--workers 2] [--tasks knot2,...] [--takes 6] [--keep DIR] (`--keep` writes the
 recordings there, for the learning benches, instead of a temporary directory).
 """
@@ -21,6 +23,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from scipy.stats import binomtest
 
 from workcell.demo import DemoResult, run_demos
 from workcell.tasks.library import TASKS
@@ -51,18 +54,23 @@ def main() -> None:
                 on_result=lambda r: print(r.summary(), flush=True),
             )
             rate = float(np.mean([r.success for r in results]))
+            # exact (Clopper-Pearson) 95 % interval: 20 seeds leave +-20 points of doubt
+            ci = binomtest(sum(r.success for r in results), len(results)).proportion_ci()
             first = float(np.mean([r.success and not r.metrics["retakes"] for r in results]))
             retakes = float(np.mean([r.metrics["retakes"] for r in results]))
             sim = float(np.mean([r.duration_s for r in results]))
             # each worker has a core of its own: wall per demo is per core
             wall_per_30s = float(np.mean([r.wall_s / r.duration_s for r in results])) * 30.0
             figures[f"{task}_success_rate"] = rate
+            figures[f"{task}_success_rate_ci95_low"] = ci.low
+            figures[f"{task}_success_rate_ci95_high"] = ci.high
             figures[f"{task}_success_rate_without_retake"] = first
             figures[f"{task}_retakes_per_demo"] = retakes
             figures[f"{task}_sim_s_mean"] = sim
             figures[f"{task}_wall_s_per_30s_demo"] = wall_per_30s
             print(
-                f"{task}: success {rate:.0%} over {len(results)} seeds ({first:.0%} without a "
+                f"{task}: success {rate:.0%} over {len(results)} seeds (95 % interval "
+                f"{ci.low:.0%}-{ci.high:.0%}; {first:.0%} without a "
                 f"retake, {retakes:.2f} retakes per demo), {sim:.1f} s recorded on "
                 f"average, {wall_per_30s:.1f} s wall per 30 s demo per core",
                 flush=True,

@@ -8,9 +8,9 @@ seed that tied on one machine failed on another. So everything that feeds the ph
 (teleoperation, kinematics, the scripted operators, the checks that decide a retake) computes
 with these instead: products as multiplications added in index order (compiled loops,
 `workcell/exact_kernels.py`), and the C library's functions (Python's `math`) element by
-element; the same on every x86-64 machine
-(docs/workcell.md, "Reproducible across machines"). Only for short axes and small arrays; for
-large products, use numpy.
+element: the same whichever kernels numpy and BLAS pick (tests/test_exact.py forces another
+CPU's; docs/workcell.md, "Reproducible across machines"). Only for short axes and small arrays;
+for large products, use numpy.
 """
 
 from __future__ import annotations
