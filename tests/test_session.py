@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from workcell.exact import ARITHMETIC_VERSION
 from workcell.exceptions import ReplayError
 from workcell.headless import run_headless_session
 from workcell.phantom import IDLE_SAMPLE, InteractiveSource, PhantomDevice, ScriptedSource
@@ -80,6 +81,21 @@ def test_replay_names_another_engine(recorded: Path) -> None:
     report = replay_recording(other)
     assert not report.engine_matches
     assert (report.recorded_mujoco, report.replayed_mujoco) == ("3.0.0", mujoco.__version__)
+
+
+def test_replay_names_a_recording_made_before_the_cpu_independent_arithmetic(
+    recorded: Path,
+) -> None:
+    rec = load_recording(recorded)
+    assert rec.metadata.settings["arithmetic_version"] == ARITHMETIC_VERSION == 1
+    assert replay_recording(rec).arithmetic_matches
+    settings = {k: v for k, v in rec.metadata.settings.items() if k != "arithmetic_version"}
+    older = type(rec)(
+        path=rec.path, metadata=rec.metadata.replace(settings=settings), channels=rec.channels
+    )
+    report = replay_recording(older)
+    assert not report.arithmetic_matches
+    assert (report.recorded_arithmetic, report.replayed_arithmetic) == (0, 1)
 
 
 def test_replay_refuses_another_model(recorded: Path) -> None:

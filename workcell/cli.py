@@ -111,6 +111,12 @@ def _run_replay(args: argparse.Namespace) -> int:
                 f"recorded with MuJoCo {report.recorded_mujoco}, replayed with "
                 f"{report.replayed_mujoco}: another engine need not reproduce it"
             )
+        if not report.arithmetic_matches:
+            print(
+                f"recorded with arithmetic version {report.recorded_arithmetic}, replayed with "
+                f"{report.replayed_arithmetic} (0: before it was made independent of the CPU, "
+                "docs/workcell.md): it need not reproduce exactly"
+            )
     return 0
 
 

@@ -23,6 +23,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+# Written into every recording (`settings.arithmetic_version`): 1 since these helpers; a
+# recording without it was made with numpy's CPU-dependent kernels (docs/workcell.md).
+ARITHMETIC_VERSION = 1
+
 _LOOPS: ModuleType | None = None
 
 

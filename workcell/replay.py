@@ -9,6 +9,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from workcell.exact import ARITHMETIC_VERSION
 from workcell.exceptions import ReplayError
 from workcell.model import ARMS, model_sha256
 from workcell.phantom import PhantomDevice, ReplaySource
@@ -32,11 +33,18 @@ class ReplayReport:
     model_matches: bool
     recorded_mujoco: str | None  # the engine the recording was made with (None: not stored)
     replayed_mujoco: str
+    recorded_arithmetic: int  # `exact.ARITHMETIC_VERSION` when recorded (0: not stored, older)
+    replayed_arithmetic: int
 
     @property
     def engine_matches(self) -> bool:
         """False when the recording names another MuJoCo version than this replay's."""
         return self.recorded_mujoco in (None, self.replayed_mujoco)
+
+    @property
+    def arithmetic_matches(self) -> bool:
+        """False when the recording was made with other arithmetic (`workcell/exact.py`)."""
+        return self.recorded_arithmetic == self.replayed_arithmetic
 
     @property
     def identical(self) -> bool:
@@ -107,6 +115,7 @@ def replay_recording(
     for _ in range(max(n_ticks, 0)):
         session.tick()
     recorded_mujoco = recording.metadata.settings.get("mujoco_version")
+    recorded_arithmetic = int(recording.metadata.settings.get("arithmetic_version", 0))
     return _compare(
         samples.rows,
         samples.spec,
@@ -114,6 +123,7 @@ def replay_recording(
         start,
         matches,
         recorded_mujoco=None if recorded_mujoco is None else str(recorded_mujoco),
+        recorded_arithmetic=recorded_arithmetic,
     )
 
 
@@ -125,6 +135,7 @@ def _compare(
     matches: bool,
     *,
     recorded_mujoco: str | None,
+    recorded_arithmetic: int,
 ) -> ReplayReport:
     rec = recorded[recorded[:, 0] >= start - 1e-9]
     n = min(len(rec), len(replayed))
@@ -152,4 +163,6 @@ def _compare(
         model_matches=matches,
         recorded_mujoco=recorded_mujoco,
         replayed_mujoco=mujoco.__version__,
+        recorded_arithmetic=recorded_arithmetic,
+        replayed_arithmetic=ARITHMETIC_VERSION,
     )

@@ -7,6 +7,7 @@ from typing import Any
 
 import mujoco
 
+from workcell.exact import ARITHMETIC_VERSION
 from workcell.model import model_sha256
 from workcell.phantom import PHANTOM_HZ
 from workcell.recording import (
@@ -45,6 +46,7 @@ def open_session_recording(
         "physics_hz": PHYSICS_HZ,
         # The same input reproduces a recording only on the same engine (docs/workcell.md).
         "mujoco_version": mujoco.__version__,
+        "arithmetic_version": ARITHMETIC_VERSION,  # and on the same arithmetic (exact.py)
     }
     if wc.thread_pose is not None:
         all_settings["thread_pose"] = wc.thread_pose.to_list()
