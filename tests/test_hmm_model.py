@@ -26,7 +26,7 @@ from ui.learn_command import demonstration
 from workcell.recording import ARMS, load_recording
 
 SAMPLES = Path(__file__).resolve().parents[1] / "recordings" / "samples"
-ORDER = ("handover_seed0001", "knot1_seed0003", "handover_back_seed0001", "handover_seed0000")
+ORDER = ("handover_seed0001", "knot1_seed0012", "handover_back_seed0001", "handover_seed0000")
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +44,7 @@ def test_each_demonstration_updates_every_level(learned):
         name: [c.kind for c in ch if c.subject in model.skills] for name, ch in changes.items()
     }
     assert kinds["handover_seed0001"] == ["new_skill"]
-    assert kinds["knot1_seed0003"] == ["new_skill"]
+    assert kinds["knot1_seed0012"] == ["new_skill"]
     assert kinds["handover_back_seed0001"] == ["new_skill"]
     assert kinds["handover_seed0000"][0] in ("new_entry", "known")
     assert model.skills == ["handover", "handover_back", "knot1"]
@@ -115,7 +115,7 @@ def test_decoded_holds_are_the_library_holds_of_their_gripper_states(learned):
 
 def test_streaming_forward_equals_hmmlearn_on_the_same_prefix(learned):
     _, model, _ = learned
-    demo = demonstration(SAMPLES / "knot1_seed0003.mcap")
+    demo = demonstration(SAMPLES / "knot1_seed0012.mcap")
     rec = StreamingRecognizer(model)
     n = 600  # samples: 60 observations
     for i in range(n):

@@ -57,7 +57,7 @@ def test_learn_keeps_the_hmm_in_step_with_the_library(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     lib = tmp_path / "lib.json"
-    hand, knot = SAMPLES / "handover_seed0001.mcap", SAMPLES / "knot1_seed0003.mcap"
+    hand, knot = SAMPLES / "handover_seed0001.mcap", SAMPLES / "knot1_seed0012.mcap"
     assert main(["learn", str(hand), "--library", str(lib), "--library-only"]) == 0
     capsys.readouterr()
     # the model lacks the handover: learning the knot says so, and passing the handover again

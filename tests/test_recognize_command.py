@@ -16,7 +16,7 @@ def test_learn_then_recognize_prints_the_contract(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     lib = tmp_path / "lib.json"
-    hand, knot = SAMPLES / "handover_seed0001.mcap", SAMPLES / "knot1_seed0003.mcap"
+    hand, knot = SAMPLES / "handover_seed0001.mcap", SAMPLES / "knot1_seed0012.mcap"
     assert (
         main(["recognize", "--learn", str(hand), str(knot), "--library", str(lib), "--json"]) == 0
     )

@@ -9,6 +9,7 @@ import pytest
 
 from workcell.model import default_scene_path, model_sha256
 from workcell.recording import load_recording
+from workcell.replay import replay_recording
 
 SAMPLES = Path(__file__).resolve().parent.parent / "recordings" / "samples"
 SIZE_LIMIT = 20e6  # bytes, the bar for the whole set
@@ -41,3 +42,10 @@ def test_samples_carry_labels_that_stripping_removes() -> None:
     bare = rec.without_labels()
     assert bare.metadata.labels == {}
     np.testing.assert_array_equal(bare.samples.rows, rec.samples.rows)
+
+
+def test_a_sample_replays_bit_for_bit() -> None:
+    # current with the simulation's code, not only with the model (recordings/README.md)
+    report = replay_recording(load_recording(SAMPLES / "handover_seed0001.mcap"))
+    assert report.arithmetic_matches and report.engine_matches
+    assert report.samples_compared > 3000 and report.identical, report
