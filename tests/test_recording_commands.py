@@ -38,7 +38,7 @@ def _square_path_recording(path: Path) -> None:
         seed=11,
         model_sha256="cd" * 32,
         labels={"phases": [{"name": "a"}, {"name": "b"}], "success": True},
-        settings={"mujoco_version": "4.0.1"},
+        settings={"mujoco_version": "4.0.1", "arithmetic_version": 1},
     )
     with RecordingWriter(path, metadata, [spec, input_channel()]) as writer:
         writer.append_rows("samples", rows)
@@ -52,7 +52,7 @@ def test_info_json_reports_the_summary(tmp_path: Path, capsys: pytest.CaptureFix
     assert (info["task"], info["operator"], info["seed"]) == ("square", "dana", 11)
     assert info["model_sha256"] == "cd" * 32 and info["file_bytes"] == path.stat().st_size
     assert info["duration_s"] == 2.0 and info["recovered"] is False
-    assert info["mujoco_version"] == "4.0.1"
+    assert info["mujoco_version"] == "4.0.1" and info["arithmetic_version"] == 1
     assert [(c["name"], c["rows"], c["rate_hz"]) for c in info["channels"]] == [
         ("samples", 5, 500.0),
         ("input", 0, 1000.0),
@@ -70,7 +70,7 @@ def test_info_text_names_the_figures(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
     assert "task:       square" in out and "duration:   2.000 s" in out
-    assert "engine:     MuJoCo 4.0.1" in out
+    assert "engine:     MuJoCo 4.0.1, arithmetic 1" in out
     assert "left:       path 0.4000 m, max |force| 5.0000 N" in out
     assert "right:      path n/a, max |force| n/a" in out
     assert "labels:     3 (phases, success)" in out

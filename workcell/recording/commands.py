@@ -106,7 +106,8 @@ def format_summary(summary: RecordingSummary) -> str:
         f"source:     {summary.source or '-'}",
         f"format:     {summary.format_version}",
         f"model:      {summary.model_sha256 or '-'}",
-        f"engine:     {'MuJoCo ' + summary.mujoco_version if summary.mujoco_version else '-'}",
+        f"engine:     {'MuJoCo ' + summary.mujoco_version if summary.mujoco_version else '-'}"
+        f", arithmetic {summary.arithmetic_version}",
         f"duration:   {summary.duration_s:.3f} s",
     ]
     if summary.recovered:

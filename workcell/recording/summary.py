@@ -52,6 +52,7 @@ class RecordingSummary:
     format_version: int
     model_sha256: str | None
     mujoco_version: str | None  # the engine a session ran on (None: not recorded)
+    arithmetic_version: int  # the simulation's arithmetic (workcell/exact.py; 0: older)
     duration_s: float
     recovered: bool
     recovery_problem: str
@@ -93,6 +94,7 @@ def summarize(recording: Recording) -> RecordingSummary:
         mujoco_version=(
             None if (v := meta.settings.get("mujoco_version")) is None else str(v)
         ),
+        arithmetic_version=int(meta.settings.get("arithmetic_version", 0)),
         duration_s=recording.duration_s,
         recovered=meta.recovered,
         recovery_problem=str(meta.extra.get("recovery_problem", "")),
