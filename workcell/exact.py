@@ -16,7 +16,7 @@ for large products, use numpy.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from types import ModuleType
 from typing import Any
 
@@ -26,6 +26,12 @@ import numpy.typing as npt
 # Written into every recording (`settings.arithmetic_version`): 1 since these helpers; a
 # recording without it was made with numpy's CPU-dependent kernels (docs/workcell.md).
 ARITHMETIC_VERSION = 1
+
+
+def arithmetic_version_of(settings: Mapping[str, Any]) -> int:
+    """The arithmetic a recording's `settings` name (0 for one made before they named it)."""
+    return int(settings.get("arithmetic_version", 0))
+
 
 _LOOPS: ModuleType | None = None
 
@@ -63,31 +69,37 @@ def _loops() -> ModuleType:
     return _LOOPS
 
 
-def _each(fn: Callable[..., float], *args: Any) -> Any:
-    """`fn` of scalars as a float; of arrays element by element, as a float array."""
+def _each(fn: Callable[..., float], per_element: np.ufunc, *args: Any) -> Any:
+    """`fn` of scalars as a float; of arrays element by element (`per_element`, the same `fn`
+    as a ufunc), as a float array."""
     if all(np.ndim(a) == 0 for a in args):
         return fn(*(float(a) for a in args))
-    return np.frompyfunc(fn, len(args), 1)(*args).astype(float)
+    return per_element(*args).astype(float)
+
+
+# math's functions as (object) ufuncs, built once: the tremor takes a sine per tick and arm
+_SIN, _COS = np.frompyfunc(math.sin, 1, 1), np.frompyfunc(math.cos, 1, 1)
+_ACOS, _ATAN2 = np.frompyfunc(math.acos, 1, 1), np.frompyfunc(math.atan2, 2, 1)
 
 
 def sin(x: npt.ArrayLike) -> Any:
     """Sine (x in rad), a float for a scalar, else a float array."""
-    return _each(math.sin, x)
+    return _each(math.sin, _SIN, x)
 
 
 def cos(x: npt.ArrayLike) -> Any:
     """Cosine (x in rad), a float for a scalar, else a float array."""
-    return _each(math.cos, x)
+    return _each(math.cos, _COS, x)
 
 
 def arccos(x: npt.ArrayLike) -> Any:
     """Arc cosine, rad in [0, pi]; x must lie in [-1, 1]."""
-    return _each(math.acos, x)
+    return _each(math.acos, _ACOS, x)
 
 
 def arctan2(y: npt.ArrayLike, x: npt.ArrayLike) -> Any:
     """Angle of (x, y), rad in [-pi, pi]."""
-    return _each(math.atan2, y, x)
+    return _each(math.atan2, _ATAN2, y, x)
 
 
 def wrap_angle(a: npt.ArrayLike) -> np.ndarray:

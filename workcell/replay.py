@@ -9,7 +9,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from workcell.exact import ARITHMETIC_VERSION
+from workcell.exact import ARITHMETIC_VERSION, arithmetic_version_of
 from workcell.exceptions import ReplayError
 from workcell.model import ARMS, model_sha256
 from workcell.phantom import PhantomDevice, ReplaySource
@@ -115,7 +115,7 @@ def replay_recording(
     for _ in range(max(n_ticks, 0)):
         session.tick()
     recorded_mujoco = recording.metadata.settings.get("mujoco_version")
-    recorded_arithmetic = int(recording.metadata.settings.get("arithmetic_version", 0))
+    recorded_arithmetic = arithmetic_version_of(recording.metadata.settings)
     return _compare(
         samples.rows,
         samples.spec,

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from workcell.exact import arithmetic_version_of
 from workcell.recording.channels import ARMS
 from workcell.recording.reader import ChannelData, Recording
 
@@ -94,7 +95,7 @@ def summarize(recording: Recording) -> RecordingSummary:
         mujoco_version=(
             None if (v := meta.settings.get("mujoco_version")) is None else str(v)
         ),
-        arithmetic_version=int(meta.settings.get("arithmetic_version", 0)),
+        arithmetic_version=arithmetic_version_of(meta.settings),
         duration_s=recording.duration_s,
         recovered=meta.recovered,
         recovery_problem=str(meta.extra.get("recovery_problem", "")),
