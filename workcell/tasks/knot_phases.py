@@ -8,9 +8,13 @@ off its jaw ends) to just beyond the tail's end, turned across it, and opens. Th
 surgeon watching the monitor would, it servos: the wound arm turns its open jaws across the
 tail (which swings as it is pushed) and the holder moves the tail so its last-but-one bead is
 on the jaw axis, a few times; the holder lifts the tail a little up the open jaws and the
-wound arm closes, and tries again if it holds no bead. Turns of the wound arm take the shorter
-way modulo half a turn (the jaws are symmetric) that keeps its roll joint off its limit: a long
-clockwise turn there once hit the limit and threw the jaws off the pad, shedding the loops.
+wound arm closes, and tries again if it holds no bead. Each turn of the wound arm is one of
+the three equivalent ones (the jaws are symmetric under half a turn) that brings the jaws back
+nearest the heading they had when the line-up began, and keeps the roll joint off its limit (a
+long clockwise turn there once hit the limit and threw the jaws off the pad, shedding the
+loops). The loop grips the jaws, so a turn of them about their axis winds it on or off; taking
+the shortest turn each time, the line-up and the corrections turned the jaws up to 0.8-2.9 rad
+from where they began (docs/demonstrations.md, "The tail grasp turns the wound jaws back").
 
 The loops, wound tight, grip the jaws: a coil of two turns on the jaws' polished backs
 (friction 0.2) holds about e^(0.2 * 4 pi) = 12 times the pull on its ends, so neither pulling
@@ -144,16 +148,21 @@ def _half_turn(angle: float) -> float:
     return float((angle + np.pi / 2) % np.pi - np.pi / 2)
 
 
-def _free_turn(ctx: TaskContext, arm: str, goal: np.ndarray, turn: float) -> float:
-    """`turn` (rad) or the equivalent one half a turn the other way, whichever keeps `arm`'s
-    roll joint off its limit at `goal` (m)."""
+def _home_turn(ctx: TaskContext, arm: str, goal: np.ndarray, turn: float) -> float:
+    """`turn` (rad) or an equivalent one half a turn either way, whichever brings `arm`'s jaws
+    back nearest the heading they had when the tail grasp began and keeps its roll joint off
+    its limit at `goal` (m). Counts the turn chosen in `ctx.notes["wound_turned"]` (rad)."""
     yaw = _yaw_of(ctx.targets[arm].rotation)
     roll = float(ctx.workcell.joint_positions(arm)[3])
-    for t in sorted((turn, turn - np.pi, turn + np.pi), key=abs):
+    turned = float(ctx.notes.get("wound_turned", 0.0))
+    chosen = turn
+    for t in sorted((turn, turn - np.pi, turn + np.pi), key=lambda t: abs(turned + t)):
         ik = inverse(ctx.workcell.geometry[arm], goal, jaws_down(yaw + t), previous_roll=roll)
         if not ik.limited:
-            return t
-    return turn
+            chosen = t
+            break
+    ctx.notes["wound_turned"] = turned + chosen
+    return chosen
 
 
 def turn_by(
@@ -226,12 +235,13 @@ def grasp_tail(holder: str, wound: str) -> Phase:
         ctx.step("lay_tail")
         yield from turn_to(ctx, holder, down, _yaw_of(held.rotation) + TAIL_TURN, 0.8)
         pressed_z = float(ctx.targets[wound].position[2])
+        ctx.notes["wound_turned"] = 0.0
         ctx.step("line_up")
         for k in range(AIMS):
             end, d = _tail_line(ctx)
             goal = np.r_[(end + BEYOND_END * d)[:2], pressed_z]
             yaw = _yaw_of(ctx.targets[wound].rotation)
-            turn = _free_turn(ctx, wound, goal, _half_turn(_heading(d) - yaw))
+            turn = _home_turn(ctx, wound, goal, _half_turn(_heading(d) - yaw))
             motion = turn_by(ctx, wound, goal, turn, 1.5 if k == 0 else 0.6)
             forces = yield from _watching(ctx, holder, motion)
         for _ in range(SLACK_STEPS):
@@ -251,7 +261,7 @@ def grasp_tail(holder: str, wound: str) -> Phase:
                 yaw = _yaw_of(ctx.targets[wound].rotation)
                 turn = _half_turn(_heading(_tail_line(ctx)[1]) - yaw)
                 here = ctx.targets[wound].position.copy()
-                yield from turn_by(ctx, wound, here, _free_turn(ctx, wound, here, turn), 0.3)
+                yield from turn_by(ctx, wound, here, _home_turn(ctx, wound, here, turn), 0.3)
                 # servo the bead before the end onto the middle of the open jaws
                 pivot, z = winding_axis(ctx.workcell, wound)
                 miss = pivot - ctx.bead_position(ctx.layout.segments - 1)
