@@ -8,9 +8,12 @@ success rate, the rate without a retake (every checked stretch passed at its fir
 demonstrations that tie as they would with `--takes 1`, the checks being ones every tie passes)
 and the retakes per demo; and the rate's exact (Clopper-Pearson) 95 % interval, since the
 knots' outcomes are chaotic in the last bits of the arithmetic and 20 seeds leave about +-20
-points of doubt. Ends with one line of JSON. Usage: python bench/demo_success.py
-[--seeds 20] [--workers 2] [--tasks knot2,...] [--takes 6] [--keep DIR] (`--keep` writes the
-recordings there, for the learning benches, instead of a temporary directory).
+points of doubt. Per task also where the failures ended: the checked stretch of phases whose
+last take failed (`Rehearsal.failed_check`, e.g. `grasp_tail..grasp_tail`), or `end` when
+every check made passed and the task's own success measure did not. Ends with one line of
+JSON. Usage: python bench/demo_success.py [--seeds 20] [--workers 2] [--tasks knot2,...]
+[--takes 6] [--keep DIR] (`--keep` writes the recordings there, for the learning benches,
+instead of a temporary directory).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import argparse
 import contextlib
 import json
 import tempfile
+from collections import Counter
 from pathlib import Path
 
 import mujoco
@@ -68,6 +72,11 @@ def main() -> None:
             figures[f"{task}_retakes_per_demo"] = retakes
             figures[f"{task}_sim_s_mean"] = sim
             figures[f"{task}_wall_s_per_30s_demo"] = wall_per_30s
+            # where the failures ended: the checked stretch whose last take failed, or "end"
+            # (every check made passed, the task's success measure did not)
+            ends = Counter(r.failed_check or "end" for r in results if not r.success)
+            for where, count in sorted(ends.items()):
+                figures[f"{task}_failed_at_{where.replace('..', '_to_')}"] = count
             print(
                 f"{task}: success {rate:.0%} over {len(results)} seeds (95 % interval "
                 f"{ci.low:.0%}-{ci.high:.0%}; {first:.0%} without a "
@@ -75,6 +84,9 @@ def main() -> None:
                 f"average, {wall_per_30s:.1f} s wall per 30 s demo per core",
                 flush=True,
             )
+            if ends:
+                listed = ", ".join(f"{where} {count}" for where, count in ends.most_common())
+                print(f"{task}: failures end at {listed}", flush=True)
     rounded = {k: round(v, 4) for k, v in figures.items()}
     print(json.dumps({"mujoco_version": mujoco.__version__, **rounded}))
 

@@ -3,6 +3,7 @@ recording keeps one continuous, replayable take (workcell/tasks/rehearsal.py).""
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 from collections.abc import Callable
@@ -76,6 +77,7 @@ def test_a_failed_check_performs_the_phase_again_from_where_it_started(runs: dic
         {"first": "lift", "last": "lift", "index": 1, "takes": 2, "passed": True}
     ]
     assert runs["twice"].metrics["retakes"] == 1
+    assert runs["twice"].failed_check is None  # its second take passed
     # up to the lift the two recordings are the same demonstration, bit for bit
     start = lift_once["start_s"]
     a, b = once.samples, twice.samples
@@ -105,6 +107,10 @@ def test_a_stretch_failing_every_take_ends_the_checks(tmp_path: Path) -> None:
     ]
     assert later == []  # the task had failed: the lift was not checked, nor performed again
     assert result.metrics["retakes"] == 1
+    assert result.failed_check == "grasp..grasp"  # the check failed, the task's measure not
+    failed = dataclasses.replace(result, success=False)
+    assert "FAILED at grasp..grasp, 1 retake" in failed.summary()  # the line `workcell demo` prints
+    assert " at " not in result.summary()
     assert [ph["name"] for ph in labels["phases"]] == ["grasp", "lift"]
 
 

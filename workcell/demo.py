@@ -43,15 +43,18 @@ class DemoResult:
     wall_s: float
     success: bool
     metrics: dict[str, Any] = field(default_factory=dict)
+    failed_check: str | None = None  # the checked stretch whose last take failed
+    #   (`Rehearsal.failed_check`); None when every check made passed
 
     def summary(self) -> str:
         turns = self.metrics.get("winding_turns")
         wound = f", winding {turns:.2f} turns" if turns is not None else ""
         retakes = int(self.metrics.get("retakes", 0))
         again = f", {retakes} retake{'s' * (retakes != 1)}" if retakes else ""
+        where = f" at {self.failed_check}" if self.failed_check and not self.success else ""
         return (
             f"{self.task} seed {self.seed}: {self.duration_s:.1f} s in {self.wall_s:.1f} s wall, "
-            f"{'success' if self.success else 'FAILED'}{wound}{again} -> {self.path.name}"
+            f"{'success' if self.success else 'FAILED'}{where}{wound}{again} -> {self.path.name}"
         )
 
 
@@ -147,6 +150,7 @@ def perform_demo(
         time.perf_counter() - wall0,
         bool(metrics["success"]),
         metrics,
+        rehearsal.failed_check,
     )
 
 

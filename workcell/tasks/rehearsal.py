@@ -226,6 +226,13 @@ class Rehearsal:
         # every retake draws its phases, and all after them, afresh
         self.operator.ctx.take = self.retakes
 
+    @property
+    def failed_check(self) -> str | None:
+        """The first checked stretch whose last take failed ("first..last" phase names), where
+        a failed demonstration ended; None when every check made passed."""
+        failed = [t for t in self.takes if not t.passed]
+        return f"{failed[0].first}..{failed[0].last}" if failed else None
+
     def _takes_of(self, stretch: _Stretch) -> int:
         limit = stretch.check.takes
         return self.max_takes if limit is None else min(limit, self.max_takes)
