@@ -150,7 +150,7 @@ def _half_turn(angle: float) -> float:
 
 def _home_turn(ctx: TaskContext, arm: str, goal: np.ndarray, turn: float) -> float:
     """`turn` (rad) or an equivalent one half a turn either way, whichever brings `arm`'s jaws
-    back nearest the heading they had when the tail grasp began and keeps its roll joint off
+    back nearest the heading they had when the line-up began and keeps its roll joint off
     its limit at `goal` (m). Counts the turn chosen in `ctx.notes["wound_turned"]` (rad)."""
     yaw = _yaw_of(ctx.targets[arm].rotation)
     roll = float(ctx.workcell.joint_positions(arm)[3])
