@@ -12,6 +12,7 @@ from workcell.demo import perform_demo
 from workcell.recording import load_recording
 from workcell.tasks.library import TASKS, TaskSpec
 from workcell.tasks.operator import TaskContext
+from workcell.workcell import quat_to_mat
 
 SEED = 0  # knot1's first take: before the change the right jaws turned 2.35 rad one way
 TRACKING = 0.25  # rad the measured tip may turn beyond its target (the thread drags the jaws)
@@ -33,10 +34,10 @@ def _up_to_the_tail_grasp() -> TaskSpec:
     )
 
 
-def _heading(quat: np.ndarray) -> np.ndarray:
+def _heading(quats: np.ndarray) -> np.ndarray:
     """Heading (rad about z, unwrapped) of the tip frame's x axis, from (N, 4) wxyz quaternions."""
-    w, x, y, z = quat.T
-    return np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
+    x_axes = np.array([quat_to_mat(q)[:, 0] for q in quats])
+    return np.unwrap(np.arctan2(x_axes[:, 1], x_axes[:, 0]))
 
 
 def test_the_wound_jaws_end_within_a_quarter_turn_of_their_heading(tmp_path: Path) -> None:
