@@ -23,7 +23,10 @@ lets go of the tail, holds its open jaws level across the wound jaws just above 
 tail in the slot between its two jaws, and the wound arm backs out upward through that slot: the
 loops are stripped off the jaw ends onto the tail, which passes the slot untouched. The holder
 then takes the standing strand (stitch side) beside the knot and both pull apart at a held
-force and let go. Each phase names its motions (`ctx.step`: lay_tail, line_up, slacken, grasp,
+force and let go. Letting go, an instrument opens and draws back along its shaft: risen
+straight up, the holder's open jaws and inclined shaft lifted the loop beside them, and at the
+end the two opened the knot (docs/demonstrations.md, "The instruments let go by drawing back
+along their shafts"). Each phase names its motions (`ctx.step`: lay_tail, line_up, slacken, grasp,
 slide_in; let_go_tail, fork, strip, unfork, press_again, take_standing; lower, pull), the
 ground truth the segmentation and discovery benches score against. World frame, metres,
 seconds, newtons, radians.
@@ -76,7 +79,7 @@ PUSH_STEPS = 3  # corrections of the tail's place between the open jaws
 TAIL_BEADS = 3  # beads at the end of the thread that give the tail's direction
 TAIL_LIFT = 0.004  # m the holder raises the tail up the open wound jaws before they close: a
 #   bead squeezed at the very jaw ends is swept out by the loops as they are stripped over it
-RISE = 0.008  # m the holder rises after letting go
+RISE = 0.008  # m the holder draws back along its shaft after letting go of the tail
 LOOP_RADIUS = 0.004  # m from the jaw axis within which a node belongs to the loops
 FORK_AT = 0.0035  # m from the holder's jaw pivot to the wound jaw axis, for a single loop: its
 #   open jaws (0.3 rad each) leave a slot about 2 * 3.5 mm * sin(0.3) = 2.1 mm wide there, wide
@@ -287,6 +290,12 @@ def grasp_tail(holder: str, wound: str) -> Phase:
     return phase
 
 
+def _withdrawal(ctx: TaskContext, arm: str) -> np.ndarray:
+    """Unit vector (3,) from `arm`'s tip target toward its trocar: back along the shaft."""
+    back = ctx.workcell.geometry[arm].trocar - ctx.targets[arm].position
+    return back / max(float(norm(back)), 1e-9)
+
+
 def _fork_pose(
     ctx: TaskContext, holder: str, wound: str, crossing: np.ndarray, fork_at: float
 ) -> tuple[np.ndarray, np.ndarray] | None:
@@ -379,7 +388,8 @@ def pull_through(holder: str, wound: str) -> Phase:
     def phase(ctx: TaskContext) -> Iterator[None]:
         ctx.step("let_go_tail")
         yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={holder: False})
-        yield from move(ctx, holder, ctx.targets[holder].position + [0.0, 0.0, RISE], None, 0.6)
+        back = RISE * _withdrawal(ctx, holder)
+        yield from move(ctx, holder, ctx.targets[holder].position + back, None, 0.6)
         pressed = ctx.targets[wound].position.copy()
         coiled = ctx.notes.get("winding_turns", 0.0) >= COIL_TURNS
         for attempt in range(1 if coiled else STRIP_TRIES):
@@ -446,17 +456,18 @@ def tighten(holder: str, wound: str) -> Phase:
 
 
 def let_go(*arms: str) -> Phase:
-    """Open the given arms' jaws and raise them off the thread."""
+    """Open the given arms' jaws and draw them back 1.5 RISE m along their shafts."""
 
     def phase(ctx: TaskContext) -> Iterator[None]:
         yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={arm: False for arm in arms})
         n = max(1, round(ctx.duration(0.5) * 1000))
         starts = {arm: ctx.targets[arm].position.copy() for arm in arms}
+        backs = {arm: _withdrawal(ctx, arm) for arm in arms}
         for k in range(n):
             s = (k + 1) / n
             s = s * s * (3 - 2 * s)
             for arm in arms:
-                ctx.targets[arm].position = starts[arm] + [0.0, 0.0, 1.5 * RISE * s]
+                ctx.targets[arm].position = starts[arm] + 1.5 * RISE * s * backs[arm]
             yield
 
     return phase
