@@ -56,6 +56,16 @@ class ReplayReport:
         )
 
 
+def recorded_workcell(recording: Recording, scene_path: str | Path | None = None) -> Workcell:
+    """A workcell on `scene_path` (default: the embedded scene) with the thread laid as the
+    recording's `settings.thread_pose` says, ready for its `state` rows (`Workcell.set_state`)."""
+    workcell = Workcell(scene_path)
+    pose = recording.metadata.settings.get("thread_pose")
+    if pose is not None:
+        workcell.lay_thread(ThreadPose(*(float(v) for v in pose)))
+    return workcell
+
+
 def replay_recording(
     recording: Recording,
     *,
@@ -75,10 +85,7 @@ def replay_recording(
             f"{name}: a replay needs the input, state and samples channels; this recording has "
             f"{sorted(recording.channels)} (imported CSV recordings cannot be replayed)"
         )
-    workcell = Workcell(scene_path)
-    pose = recording.metadata.settings.get("thread_pose")
-    if pose is not None:
-        workcell.lay_thread(ThreadPose(*(float(v) for v in pose)))
+    workcell = recorded_workcell(recording, scene_path)
     matches = recording.metadata.model_sha256 == model_sha256(workcell.scene_path)
     if not matches and not allow_other_model:
         raise ReplayError(

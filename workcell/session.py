@@ -20,12 +20,12 @@ from workcell.kinematics import IkResult
 from workcell.model import ARMS
 from workcell.phantom import DeviceSnapshot, PhantomDevice
 from workcell.teleop import TELEOP_STATE_WIDTH, ArmTeleop, TeleopSettings
-from workcell.workcell import CONTROLLER_WIDTH_PER_ARM, Workcell, quat_to_mat
+from workcell.workcell import WORKCELL_CONTROLLER_WIDTH, Workcell, quat_to_mat
 
 INPUT_EVERY = 1  # ticks per input row (1000 Hz)
 SAMPLE_EVERY = 2  # ticks per sample row (500 Hz)
 STATE_EVERY = 100  # ticks per state snapshot (10 Hz)
-CONTROLLER_WIDTH = 2 * CONTROLLER_WIDTH_PER_ARM + 1 + 2 * TELEOP_STATE_WIDTH
+CONTROLLER_WIDTH = WORKCELL_CONTROLLER_WIDTH + 2 * TELEOP_STATE_WIDTH
 NAN_INPUT_ROW = np.full(9, np.nan)
 
 
@@ -99,7 +99,7 @@ class TeleopSession:
 
     def restore(self, state: np.ndarray, controller: np.ndarray) -> None:
         """Restore a recorded snapshot (state channel row parts)."""
-        base = 2 * CONTROLLER_WIDTH_PER_ARM + 1
+        base = WORKCELL_CONTROLLER_WIDTH
         self.workcell.set_state(state, controller[:base])
         for k, arm in enumerate(ARMS):
             lo = base + k * TELEOP_STATE_WIDTH

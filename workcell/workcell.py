@@ -22,6 +22,8 @@ JAW_SPEED = 2.2  # rad/s per jaw, about 22 mm/s at the jaw tips: faster jaws pas
 JAW_OPEN = 0.30  # rad per jaw, the open command
 JAW_SQUEEZE = -0.15  # rad per jaw, the closed command: below the stop, so the jaws squeeze
 CONTROLLER_WIDTH_PER_ARM = 11  # jaw target, grip flag, 6 joint targets, 3 held force
+WORKCELL_CONTROLLER_WIDTH = 2 * CONTROLLER_WIDTH_PER_ARM + 1  # `controller_state()`: both arms,
+#   then the force sample counter
 
 
 @dataclass
@@ -138,8 +140,11 @@ class Workcell:
         if state.shape != (self.state_size,):
             raise InputError(f"state has shape {state.shape}, expected ({self.state_size},)")
         width = CONTROLLER_WIDTH_PER_ARM
-        if np.shape(controller) != (2 * width + 1,):
-            raise InputError(f"controller state has shape {np.shape(controller)}, expected (23,)")
+        if np.shape(controller) != (WORKCELL_CONTROLLER_WIDTH,):
+            raise InputError(
+                f"controller state has shape {np.shape(controller)}, "
+                f"expected ({WORKCELL_CONTROLLER_WIDTH},)"
+            )
         mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         mujoco.mj_forward(self.model, self.data)
         for k, arm in enumerate(ARMS):
