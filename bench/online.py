@@ -112,9 +112,10 @@ def main() -> None:
         x = obs[key[1]][: f.t]
         ref = models[key].score(x)
         worst_rel = max(worst_rel, abs(f.log_likelihood() - ref) / abs(ref))
-    # The entry models (stacked in one sparse filter per arm): each entry against hmmlearn.
-    # hmmlearn has no per-observation emission penalty nor a time band, so this check streams
-    # the samples again with the still penalty (and with it the still cap) and the band off.
+    # The entry models (stacked in one sparse filter per arm): each skill's crossed entries, one
+    # HMM, against hmmlearn. hmmlearn has no per-observation emission penalty nor a time band,
+    # so this check streams the samples again with the still penalty (and with it the still
+    # cap) and the band off.
     plain = StreamingRecognizer(model, still_penalty=0.0, time_band=False)
     for s in samples:
         plain.push(s)
@@ -122,17 +123,16 @@ def main() -> None:
     for arm, bank in plain.banks.items():
         f = plain.bank_filters[arm]
         assert f.log_alpha is not None
-        ours = bank.entry_log_likelihoods(f.log_alpha)
+        ours = bank.skill_log_likelihoods(f.log_alpha)
         x = obs[arm][: f.t]
-        for e in range(len(bank.demos)):
-            sl = slice(bank.bounds[e], bank.bounds[e + 1])
+        for skill, states in bank.skill_states.items():
             ref = as_hmmlearn(
-                np.exp(bank.log_start[sl]),
-                bank.trans[sl, sl].toarray(),
-                model.table.means[bank.rows[sl]],
-                model.table.variances[bank.rows[sl]],
+                np.exp(bank.log_start[states]) / bank.skills.count(skill),
+                bank.trans[states][:, states].toarray(),
+                model.table.means[bank.rows[states]],
+                model.table.variances[bank.rows[states]],
             ).score(x)
-            worst_entry = max(worst_entry, abs(ours[e] - ref) / abs(ref))
+            worst_entry = max(worst_entry, abs(ours[skill] - ref) / abs(ref))
     print(
         f"streaming: {ours_ms:.4f} ms per sample on average (p99 {p99_ms:.3f} ms, worst "
         f"{worst_ms:.3f} ms: the samples that complete an observation), target {TARGET_MS} ms"

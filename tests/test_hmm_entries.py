@@ -301,3 +301,46 @@ def test_onset_rows_are_a_motion_chains_first_state_and_its_copies():
     )
     offsets = model.table.offsets
     assert model.onset_rows().tolist() == [offsets["m"], offsets["m"] + 1, offsets["m"] + 2]
+
+
+def _final_skill_log_likelihoods(bank, x: np.ndarray, table: EmissionTable) -> dict[str, float]:
+    f = ForwardFilter(bank.log_start, bank.trans)
+    for row in table.log_densities(x)[:, bank.rows]:
+        f.step(row)
+    assert f.log_alpha is not None
+    return bank.skill_log_likelihoods(f.log_alpha)
+
+
+def test_crossed_entries_explain_one_entrys_start_with_anothers_end():
+    """Skill k1's entries go p1 p2 p3 p1 and p4 p2 p3 p4; k2's one entry p1 p2 p3 p4. On
+    observations of p1 p2 p3 p4 (the start of one k1 entry, the end of the other) k1's entries,
+    crossed after their shared p2 p3, explain them about as well as k2's entry that did it all;
+    each k1 entry on its own (cross_p 0) misses a whole primitive. The union of k1's entries is
+    one HMM, and hmmlearn scores it the same."""
+    chars, table = _model()
+    seqs = {
+        "a": _runs(["p1", "p2", "p3", "p1"]),
+        "b": _runs(["p4", "p2", "p3", "p4"]),
+        "c": _runs(["p1", "p2", "p3", "p4"]),
+    }
+    skills = {"a": "k1", "b": "k1", "c": "k2"}
+    x = _observations(["p1", "p2", "p3", "p4"], 10, np.random.default_rng(2))
+    crossed_bank = build_entry_bank(seqs, skills, chars, table)
+    crossed = _final_skill_log_likelihoods(crossed_bank, x, table)
+    alone = _final_skill_log_likelihoods(
+        build_entry_bank(seqs, skills, chars, table, cross_p=0.0), x, table
+    )
+    assert alone["k1"] < alone["k2"] - 20
+    assert crossed["k1"] > crossed["k2"] - 5
+    assert abs(crossed["k2"] - alone["k2"]) < 1e-9 * abs(alone["k2"])  # nothing to cross to
+    states = crossed_bank.skill_states["k1"]
+    trans = crossed_bank.trans[states][:, states].toarray()
+    np.testing.assert_allclose(trans.sum(axis=1), 1.0, atol=1e-12)  # crossings stay in k1
+    start = np.exp(crossed_bank.log_start[states]) / 2  # each of the two entries' starts sum to 1
+    hmm = as_hmmlearn(
+        start,
+        trans,
+        table.means[crossed_bank.rows[states]],
+        table.variances[crossed_bank.rows[states]],
+    )
+    assert abs(hmm.score(x) - crossed["k1"]) < 1e-9 * abs(crossed["k1"])

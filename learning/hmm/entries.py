@@ -24,8 +24,18 @@ Unlike the first-order word models, an entry model remembers where in the sequen
 two skills whose demonstrations start with the same primitives explain that start with the
 same likelihood, until their sequences part (`docs/learning-recognition.md`: the first-order
 models counted what follows a primitive over the whole of each skill, and took sides on
-identical prefixes). A skill's likelihood is the mean over its entries of
-P(o_left, o_right | entry), the arms independent given the entry.
+identical prefixes).
+
+The entries of one skill are crossed (`CROSS_P`): a unit's exit may go on, instead of to the
+next unit of its own entry, to the same next primitive in another entry of the skill that has
+the same two primitives there, and continue as that entry does. An operator may wind as one
+demonstration did and strip as another; without the crossings each entry had to explain the
+whole recording, and a knot1 tied at its first take was explained 746 nats better, over its
+second half, by a knot2 entry than by any knot1 entry, most of whose demonstrations had
+retaken the tail grasp (`docs/learning-recognition.md`, "The entries of a skill cross"). A
+skill's likelihood on one arm is the probability of that arm's observations under the union
+of its entries, started in each with the same probability (the mean over its entries, where
+no crossing joins them); the arms are independent given the skill (`skill_log_likelihoods`).
 
 All entries of one arm are stacked block-diagonally in one sparse transition matrix, so one
 `ForwardFilter` advances them all.
@@ -64,6 +74,13 @@ REPEAT_P = 0.05
 # 0.5 leaves room for a faster operator and blocks the leaks (bench/recognition.py figures in
 # docs/learning-recognition.md).
 EARLIEST_FRACTION = 0.5
+# Probability that a unit's exit crosses to another entry of the same skill (module docstring),
+# shared among the units it may cross to: those of another entry of the skill with the same
+# primitive (or rest) and after the same one as the unit's own next unit. Where there is none
+# it goes on in its own entry. 0.1 on the December 24 afternoon corpus (bench/recognition.py
+# --folds 3): skill first 93.8 -> 97.9 %, staying sure within 1 s of the first difference
+# 83.3 -> 91.7 %, the other figures the same.
+CROSS_P = 0.1
 
 
 @dataclass(frozen=True)
@@ -81,6 +98,7 @@ class EntryBank:
         log_end: (S,) log probability that a finished recording ends in each state.
         earliest_obs: (S,) the first observation (0-based) at which each state may be
             occupied (`EARLIEST_FRACTION` of its run's start; 0 for the opening filler).
+        skill_states: skill -> the states of its entries (crossings stay among them).
     """
 
     demos: tuple[str, ...]
@@ -92,6 +110,7 @@ class EntryBank:
     trans: sp.csr_matrix
     log_end: np.ndarray
     earliest_obs: np.ndarray
+    skill_states: dict[str, np.ndarray]
 
     @property
     def n_states(self) -> int:
@@ -103,8 +122,10 @@ class EntryBank:
         return np.where(self.earliest_obs > t_obs, -np.inf, 0.0)
 
     def entry_log_likelihoods(self, log_alpha: np.ndarray, *, finished: bool = False) -> np.ndarray:
-        """(E,) log P(o_1..o_t | entry) from the forward variables (S,) of the stacked model
-        (with the end probabilities when `finished`)."""
+        """(E,) log of the forward mass in each entry's states, from the forward variables (S,)
+        of the stacked model (with the end probabilities when `finished`): log P(o_1..o_t |
+        entry) for an entry that no crossing joins to another (the only one of its skill, or
+        `cross_p` 0)."""
         la = log_alpha + self.log_end if finished else log_alpha
         starts = self.bounds[:-1]
         top = np.maximum.reduceat(la, starts)
@@ -112,6 +133,24 @@ class EntryBank:
         seg = np.repeat(np.arange(len(starts)), np.diff(self.bounds))
         with np.errstate(divide="ignore"):
             return shift + np.log(np.add.reduceat(np.exp(la - shift[seg]), starts))
+
+    def skill_log_likelihoods(
+        self, log_alpha: np.ndarray, *, finished: bool = False
+    ) -> dict[str, float]:
+        """Skill -> log P(o_1..o_t | skill) on this arm, from the forward variables (S,) of the
+        stacked model (with the end probabilities when `finished`): the mass in the states of
+        the skill's entries over their number, each entry's start summing to 1."""
+        la = log_alpha + self.log_end if finished else log_alpha
+        out = {}
+        for k, states in self.skill_states.items():
+            v = la[states]
+            top = float(np.max(v))
+            if not np.isfinite(top):
+                out[k] = float("-inf")
+                continue
+            n_entries = self.skills.count(k)
+            out[k] = top + float(np.log(np.sum(np.exp(v - top)))) - float(np.log(n_entries))
+        return out
 
 
 @dataclass(frozen=True)
@@ -191,6 +230,10 @@ class _Chain:
         self.trans: dict[tuple[int, int], float] = {}
         self.final: list[int] = []
         self.earliest: list[int] = []
+        self.units: list[tuple[int, str]] = []  # (first state, symbol) of each unit, in order
+        # (a unit's last state, its index, the probability of crossing, its own next unit's
+        # first state): the exits that may cross to another entry (`_cross`)
+        self.exits: list[tuple[int, int, float, int]] = []
 
     def state(self, symbol: str, row: int, earliest: int = 0) -> int:
         self.symbols.append(symbol)
@@ -209,6 +252,8 @@ def _entry_chain(
     offsets: dict[str, int],
     filler_stay: float,
     earliest_fraction: float,
+    *,
+    cross_p: float,
 ) -> tuple[_Chain, int, int]:
     """One entry's chain; returns it with its opening filler and first unit's first state."""
     ch = _Chain()
@@ -220,6 +265,7 @@ def _entry_chain(
             leave = 1.0 / max(r.length, 1)
             ch.add(s, s, 1.0 - leave)
             units.append((s, s, leave))
+            ch.units.append((s, REST))
             continue
         c = characters[r.symbol]
         first = len(ch.rows)
@@ -231,6 +277,7 @@ def _entry_chain(
         last = first + c.n_states - 1
         ch.add(last, last, 1.0 - c.exit_prob)
         units.append((first, last, c.exit_prob))
+        ch.units.append((first, r.symbol))
     opening = ch.state(REST, offsets[REST])
     ch.add(opening, opening, filler_stay)
     ch.add(opening, units[0][0], 1.0 - filler_stay)
@@ -245,12 +292,36 @@ def _entry_chain(
             break
         nxt = units[j + 1][0]
         skip = units[j + 2][0] if j + 2 < len(units) else nxt
-        ch.add(last, nxt, leave * (1.0 - FILLER_P - SKIP_P - REPEAT_P))
+        ch.add(last, nxt, leave * (1.0 - FILLER_P - SKIP_P - REPEAT_P - cross_p))
+        ch.exits.append((last, j, leave * cross_p, nxt))
         ch.add(last, skip, leave * SKIP_P)
         ch.add(last, filler, leave * FILLER_P)
         ch.add(filler, filler, filler_stay)
         ch.add(filler, nxt, 1.0 - filler_stay)
     return ch, opening, units[0][0]
+
+
+def _cross(chains: list[tuple[str, int, _Chain]]) -> list[tuple[int, int, float]]:
+    """The transitions (global from, global to, probability) of every exit of the chains
+    (skill, first global state, chain): to the units of the skill's other entries that have
+    the exit's own next primitive after the exit's primitive, the crossing probability
+    shared among them; to its own next unit where there is none."""
+    after: dict[tuple[str, str, str], list[tuple[int, int]]] = {}  # -> (chain, global state)
+    for c, (skill, base, ch) in enumerate(chains):
+        for (_, before), (first, symbol) in zip(ch.units, ch.units[1:]):
+            after.setdefault((skill, before, symbol), []).append((c, base + first))
+    out = []
+    for c, (skill, base, ch) in enumerate(chains):
+        for last, j, p, nxt in ch.exits:
+            key = (skill, ch.units[j][1], ch.units[j + 1][1])
+            targets = [state for other, state in after.get(key, []) if other != c]
+            if p <= 0:
+                continue
+            if not targets:
+                out.append((base + last, base + nxt, p))
+                continue
+            out += [(base + last, state, p / len(targets)) for state in targets]
+    return out
 
 
 def build_entry_bank(
@@ -261,6 +332,7 @@ def build_entry_bank(
     *,
     filler_length: float = FILLER_MEAN_OBS,
     earliest_fraction: float = EARLIEST_FRACTION,
+    cross_p: float = CROSS_P,
 ) -> EntryBank:
     """The entry models of one arm.
 
@@ -273,6 +345,8 @@ def build_entry_bank(
         filler_length: mean length of a filler stretch, observations.
         earliest_fraction: a unit may be occupied from this fraction of its run's start on
             (0: from the first observation, no band).
+        cross_p: probability that a unit's exit crosses to another entry of its skill
+            (`CROSS_P`; 0: every entry on its own).
 
     Raises:
         HMMError: no demonstration has a run.
@@ -288,6 +362,7 @@ def build_entry_bank(
     final: list[int] = []
     bounds = [0]
     demos: list[str] = []
+    chains: list[tuple[str, int, _Chain]] = []
     for name, runs in sequences.items():
         known = [
             r if r.symbol == REST or r.symbol in characters else Run(REST, r.start, r.end)
@@ -302,9 +377,10 @@ def build_entry_bank(
         if not merged:
             continue
         ch, opening, first = _entry_chain(
-            merged, characters, table.offsets, filler_stay, earliest_fraction
+            merged, characters, table.offsets, filler_stay, earliest_fraction, cross_p=cross_p
         )
         base = len(rows)
+        chains.append((skills[name], base, ch))
         rows += ch.rows
         symbols += ch.symbols
         earliest += ch.earliest
@@ -320,15 +396,25 @@ def build_entry_bank(
         demos.append(name)
     if not demos:
         raise HMMError("no demonstration has a run on this arm: no entry model")
+    for i, j, p in _cross(chains):
+        r_idx.append(i)
+        c_idx.append(j)
+        vals.append(p)
     n = len(rows)
     trans = sp.csr_matrix((vals, (r_idx, c_idx)), shape=(n, n))
     log_end = np.full(n, np.log(END_WHILE_MOVING))
     log_end[final] = 0.0
     with np.errstate(divide="ignore"):
         log_start = np.log(np.asarray(start))
+    entry_skill = [skills[d] for d in demos]
+    state_entry = np.repeat(np.arange(len(demos)), np.diff(bounds))
+    skill_states = {
+        k: np.flatnonzero(np.isin(state_entry, [e for e, s in enumerate(entry_skill) if s == k]))
+        for k in dict.fromkeys(entry_skill)
+    }
     return EntryBank(
         demos=tuple(demos),
-        skills=tuple(skills[d] for d in demos),
+        skills=tuple(entry_skill),
         symbols=np.asarray(symbols, dtype=object),
         rows=np.asarray(rows),
         bounds=np.asarray(bounds),
@@ -336,4 +422,5 @@ def build_entry_bank(
         trans=trans,
         log_end=log_end,
         earliest_obs=np.asarray(earliest, dtype=np.int64),
+        skill_states=skill_states,
     )

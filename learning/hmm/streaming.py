@@ -6,8 +6,9 @@ filter advances by one step (`learning/hmm/forward.py`):
 
 - one filter per (skill, arm) on the skill's composite: log P(o_1..o_t | skill, arm);
 - one filter per arm on the pooled composite: the primitive posterior P(primitive_t | o_1..o_t);
-- one filter per arm on the stacked entry models (`learning/hmm/entries.py`): log P(o_1..o_t |
-  entry, arm) for every dictionary entry, with three rules (`EntryEmissions`): the still
+- one filter per arm on the stacked entry models (`learning/hmm/entries.py`, the entries of a
+  skill crossed): log P(o_1..o_t | skill, arm) for every skill, with three rules
+  (`EntryEmissions`): the still
   penalty (`STILL_PENALTY`: a motion character's states cost more while the arm holds still, a
   hold's while it moves), the still cap (`STILL_CAP`) and the time band (`EntryBank.earliest_obs`:
   a unit is not reached long before its run began in its demonstration).
@@ -39,7 +40,7 @@ import numpy.typing as npt
 from learning.hmm.dictionary import TAU, DictionaryQuery, PrefixMatcher
 from learning.hmm.entries import EntryEmissions
 from learning.hmm.features import OBS_STEP, CausalFeatures
-from learning.hmm.forward import ForwardFilter, logsumexp
+from learning.hmm.forward import ForwardFilter
 from learning.hmm.model import HierarchicalModel
 from learning.hmm.stream_kernels import still_window, warm_up
 from learning.hmm.words import REST
@@ -167,17 +168,6 @@ class StreamingRecognizer:
         }
         self.banks = {a: model.entry_bank(a) for a in self.arms}
         self.bank_filters = {a: ForwardFilter(b.log_start, b.trans) for a, b in self.banks.items()}
-        # The demonstrations with an entry on every arm: each one's entry per arm, and the
-        # entries of each skill among them.
-        first = next(iter(self.banks.values()))
-        whole = [d for d in first.demos if all(d in b.demos for b in self.banks.values())]
-        self._whole = whole
-        self._entry_of = {
-            a: np.asarray([b.demos.index(d) for d in whole], dtype=np.int64)
-            for a, b in self.banks.items()
-        }
-        skill_of = [first.skills[first.demos.index(d)] for d in whole]
-        self._entries_of_skill = {k: np.flatnonzero(np.asarray(skill_of) == k) for k in self.skills}
         self._symbols = {a: c.symbols for a, c in self.pooled.items()}
         self._lead = {a: (REST, 0) for a in self.arms}
         self._run = {a: REST for a in self.arms}  # the confirmed run going on
@@ -273,20 +263,18 @@ class StreamingRecognizer:
         return out
 
     def entry_log_likelihoods(self, *, finished: bool = False) -> dict[str, float]:
-        """Skill -> log of the mean over its demonstrations of P(o | entry), each entry's
-        likelihood the product over the arms of its entry model's (`learning/hmm/entries.py`;
-        with end probabilities if finished). A demonstration without an entry on every arm is
-        left out."""
-        total = np.zeros(len(self._whole))
+        """Skill -> sum over the arms of log P(o_arm | skill) under the skill's crossed entry
+        models (`EntryBank.skill_log_likelihoods`, `learning/hmm/entries.py`; with end
+        probabilities if finished). A skill without an entry on some arm gets -inf."""
+        total = dict.fromkeys(self.skills, 0.0)
         for arm, bank in self.banks.items():
             f = self.bank_filters[arm]
-            if f.log_alpha is not None:
-                ll = bank.entry_log_likelihoods(f.log_alpha, finished=finished)
-                total += ll[self._entry_of[arm]]
-        return {
-            k: logsumexp(total[idx]) - float(np.log(idx.size)) if idx.size else float("-inf")
-            for k, idx in self._entries_of_skill.items()
-        }
+            if f.log_alpha is None:
+                continue
+            ll = bank.skill_log_likelihoods(f.log_alpha, finished=finished)
+            for k in self.skills:
+                total[k] += ll.get(k, float("-inf"))
+        return total
 
     def skill_posterior(self, *, finished: bool = False) -> dict[str, float]:
         """Skill -> probability, best first, proportional to exp(-d_k / TAU + WORD_WEIGHT
