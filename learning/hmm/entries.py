@@ -29,16 +29,16 @@ identical prefixes).
 The entries of one skill are crossed (`CROSS_P`): a unit's exit may go on, instead of to the
 next unit of its own entry, to the same next primitive in another entry of the skill that has
 the same two primitives there, and continue as that entry does. An operator may wind as one
-demonstration did and strip as another; without the crossings each entry had to explain the
-whole recording, and a knot1 tied at its first take was explained 746 nats better, over its
-second half, by a knot2 entry than by any knot1 entry, most of whose demonstrations had
-retaken the tail grasp (`docs/learning-recognition.md`, "The entries of a skill cross"). A
+demonstration did and strip as another. Without the crossings each entry had to explain the
+whole recording, and a knot1 tied at its first take, 3501 nats more likely under knot1's entries
+than under knot2's at 20 s, ended 746 nats less likely (`docs/learning-recognition.md`,
+"The entries of a skill cross"). A
 skill's likelihood on one arm is the probability of that arm's observations under the union
 of its entries, started in each with the same probability (the mean over its entries, where
 no crossing joins them); the arms are independent given the skill (`skill_log_likelihoods`).
 
-All entries of one arm are stacked block-diagonally in one sparse transition matrix, so one
-`ForwardFilter` advances them all.
+All entries of one arm are stacked in one sparse transition matrix, block-diagonal but for the
+crossings (which stay within a skill), so one `ForwardFilter` advances them all.
 """
 
 from __future__ import annotations
