@@ -32,10 +32,10 @@ the same two primitives there, and continue as that entry does. An operator may 
 demonstration did and strip as another. Without the crossings each entry had to explain the
 whole recording, and a knot1 tied at its first take, 3501 nats more likely under knot1's entries
 than under knot2's at 20 s, ended 746 nats less likely (`docs/learning-recognition.md`,
-"The entries of a skill cross"). A
-skill's likelihood on one arm is the probability of that arm's observations under the union
-of its entries, started in each with the same probability (the mean over its entries, where
-no crossing joins them); the arms are independent given the skill (`skill_log_likelihoods`).
+"The entries of a skill cross"). A skill's likelihood on one arm is the probability of that
+arm's observations under the union of its entries, started in each with the same probability
+(the mean over its entries, where no crossing joins them); the arms are independent given the
+skill (`skill_log_likelihoods`).
 
 All entries of one arm are stacked in one sparse transition matrix, block-diagonal but for the
 crossings (which stay within a skill), so one `ForwardFilter` advances them all.
