@@ -30,7 +30,7 @@ def test_knot2_demo_ties_a_knot_with_phases_in_order(tmp_path) -> None:
 
 
 def test_knot1_demo_ties_a_single_throw(tmp_path) -> None:
-    result = run_demo("knot1", 1, tmp_path)  # ties at its first take (docs/demonstrations.md)
+    result = run_demo("knot1", 12, tmp_path)  # ties at its first take (docs/demonstrations.md)
     assert result.metrics["winding_turns"] >= 0.75
     assert result.metrics["knotted"], result.metrics
     assert result.success

@@ -15,12 +15,9 @@ from workcell.replay import recorded_workcell
 from workcell.thread_monitor import ThreadLayout
 from workcell.workcell import WORKCELL_CONTROLLER_WIDTH
 
-# knot1's first take ties. With both let-gos rising straight up (the code before they drew
-# back along the shafts), the knot is already open when the release starts (determinant 1;
-# docs/demonstrations.md). Seed 2 tested the release alone while the tail was held on one
-# bead; on two, the first takes that tie and were tried (1, 10, 17, 19) keep their knot
-# through a straight-up release
-SEED = 1
+# knot1's first take: the knot is closed round the held tail when the release starts; rising
+# straight up, the instruments pulled it open (determinant 3 -> 1; docs/demonstrations.md)
+SEED = 2
 
 
 def _determinant_at(path: Path, time_s: float) -> int:

@@ -26,14 +26,10 @@ then takes the standing strand (stitch side) beside the knot and both pull apart
 force and let go. Letting go, an instrument opens and draws back along its shaft: risen
 straight up, the holder's open jaws and inclined shaft lifted the loop beside them, and at the
 end the two opened the knot (docs/demonstrations.md, "The instruments let go by drawing back
-along their shafts"). For a single throw the holder has held the thread on two beads since
-its first grasp (`primitives.grasp`, pair): held on one, the tail pivoted there and the
-holder's lift left it on the pad at the wound jaw ends. Letting go of it, the holder draws
-back the first OPEN_BACK open, then closed, and opens again above the fork. Each phase
-names its motions (`ctx.step`: lay_tail, line_up, slacken, grasp, slide_in; let_go_tail,
-fork, strip, unfork, press_again, take_standing; lower, pull), the ground truth the
-segmentation and discovery benches score against. World frame, metres, seconds, newtons,
-radians.
+along their shafts"). Each phase names its motions (`ctx.step`: lay_tail, line_up, slacken, grasp,
+slide_in; let_go_tail, fork, strip, unfork, press_again, take_standing; lower, pull), the
+ground truth the segmentation and discovery benches score against. World frame, metres,
+seconds, newtons, radians.
 """
 
 from __future__ import annotations
@@ -84,10 +80,6 @@ TAIL_BEADS = 3  # beads at the end of the thread that give the tail's direction
 TAIL_LIFT = 0.004  # m the holder raises the tail up the open wound jaws before they close: a
 #   bead squeezed at the very jaw ends is swept out by the loops as they are stripped over it
 RISE = 0.008  # m the holder draws back along its shaft after letting go of the tail
-OPEN_BACK = 0.002  # m of RISE drawn back with the jaws open, off the tail; then they close for
-#   the rest and open again above the fork. Open all the way back, with the tail held on two
-#   beads, they took in the loop's strand beside them and carried it (knot1 seed 12: 5.6 N on
-#   the holder's tip, the loop lifted 25 mm; docs/demonstrations.md)
 LOOP_RADIUS = 0.004  # m from the jaw axis within which a node belongs to the loops
 FORK_AT = 0.0035  # m from the holder's jaw pivot to the wound jaw axis, for a single loop: its
 #   open jaws (0.3 rad each) leave a slot about 2 * 3.5 mm * sin(0.3) = 2.1 mm wide there, wide
@@ -373,8 +365,6 @@ def _fork_and_strip(ctx: TaskContext, holder: str, wound: str) -> Generator[None
     out = tip - FORK_APPROACH * rotation[:, 2]
     ctx.step("fork")
     yield from move(ctx, holder, out + [0.0, 0.0, ABOVE_BEAD], rotation, 1.0)
-    if ctx.targets[holder].grip_closed:  # closed to draw back from the tail (OPEN_BACK)
-        yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={holder: False})
     yield from move(ctx, holder, out, rotation, 0.4)
     yield from move(ctx, holder, tip, rotation, 0.6)
     ctx.step("strip")
@@ -398,15 +388,8 @@ def pull_through(holder: str, wound: str) -> Phase:
     def phase(ctx: TaskContext) -> Iterator[None]:
         ctx.step("let_go_tail")
         yield from hold(ctx, OPEN_TIME / ctx.time_scale, grip={holder: False})
-        if not ctx.notes.get(f"grasp_pair_{holder}"):
-            back = RISE * _withdrawal(ctx, holder)
-            yield from move(ctx, holder, ctx.targets[holder].position + back, None, 0.6)
-        else:  # the tail was held on two beads (`primitives.grasp`): see OPEN_BACK
-            back = OPEN_BACK * _withdrawal(ctx, holder)
-            yield from move(ctx, holder, ctx.targets[holder].position + back, None, 0.2)
-            yield from hold(ctx, CLOSE_TIME / ctx.time_scale, grip={holder: True})
-            back = (RISE - OPEN_BACK) * _withdrawal(ctx, holder)
-            yield from move(ctx, holder, ctx.targets[holder].position + back, None, 0.45)
+        back = RISE * _withdrawal(ctx, holder)
+        yield from move(ctx, holder, ctx.targets[holder].position + back, None, 0.6)
         pressed = ctx.targets[wound].position.copy()
         coiled = ctx.notes.get("winding_turns", 0.0) >= COIL_TURNS
         for attempt in range(1 if coiled else STRIP_TRIES):

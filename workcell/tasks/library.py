@@ -28,8 +28,7 @@ from workcell.tasks.rehearsal import PhaseCheck
 from workcell.thread_monitor import held_beads, jaw_frames
 
 KNOT_CENTRE = (-0.01, 0.0)  # m, nominal point of the pad where the knot is tied
-KNOT_GRASP_BEAD = 76  # the bead the left winds with (a single throw: and the next, both
-#   clamped); beads beyond are the tail
+KNOT_GRASP_BEAD = 76  # the bead the left winds with; beads beyond it are the tail
 HANDOVER_POINT = (0.0, -0.012)  # m, nominal point where the thread changes hands
 TAUT_STRAIGHTNESS = 0.97  # chord / arc length from the stitch to the grasp of a taut thread
 
@@ -91,14 +90,10 @@ def _handover_back() -> list[tuple[str, Phase]]:
 
 
 def _knot(turns: float) -> Callable[[], list[tuple[str, Phase]]]:
-    single = turns < k.COIL_TURNS
-
     def phases() -> list[tuple[str, Phase]]:
         return [
             ("place_jaws", p.place_jaws("right", KNOT_CENTRE, press=False)),
-            # a single throw's tail is held on two beads (docs/demonstrations.md); a coil's
-            # tail, one bead shorter beyond the grasp, then missed the wound jaws
-            ("grasp", p.grasp("left", KNOT_GRASP_BEAD, approach_turn=np.pi, pair=single)),
+            ("grasp", p.grasp("left", KNOT_GRASP_BEAD, approach_turn=np.pi)),
             ("lift", p.lift("left")),
             ("press_jaws", p.place_jaws("right", None, press=True)),
             ("wind", p.wind("left", "right", turns)),

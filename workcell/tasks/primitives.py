@@ -57,33 +57,22 @@ def thread_heading(ctx: TaskContext, bead: int) -> float:
     return float(arctan2(d[1], d[0]))
 
 
-def grasp(arm: str, bead: int, *, approach_turn: float = 0.0, pair: bool = False) -> Phase:
+def grasp(arm: str, bead: int, *, approach_turn: float = 0.0) -> Phase:
     """Pick bead `bead` off the pad: over it, down, close the jaws.
 
     `approach_turn` (rad) makes the jaws arrive turned and turn back over the bead, winding the
-    roll joint for a later circle. With `pair`, the jaws close midway between `bead` and the
-    next one (1.9 mm apart; the jaw faces are 2.4 mm wide) and clamp both, so they hold the
-    thread's direction there: the beads are spheres on slide joints, and one clamped bead is
-    a pin about which the thread beyond it pivots (docs/demonstrations.md, "The tail pivots
-    at the holder's one bead"). Leaves the grasp heading in ctx.notes["grasp_yaw_<arm>"] and
-    `pair` in ctx.notes["grasp_pair_<arm>"] (1.0 or 0.0).
+    roll joint for a later circle. Leaves the grasp heading in ctx.notes["grasp_yaw_<arm>"].
     """
 
-    def target(ctx: TaskContext) -> np.ndarray:
-        if pair:
-            return 0.5 * (ctx.bead_position(bead) + ctx.bead_position(bead + 1))
-        return ctx.bead_position(bead)
-
     def phase(ctx: TaskContext) -> Iterator[None]:
-        p = target(ctx)
+        p = ctx.bead_position(bead)
         yaw = thread_heading(ctx, bead)
         above = p + [0.0, 0.0, ABOVE] + jitter(ctx, f"grasp-{arm}-{bead}", 0.002)
         yield from turn_down(ctx, arm, above, (yaw + approach_turn, yaw), 0.7)
-        p = target(ctx)  # the thread may have moved meanwhile
+        p = ctx.bead_position(bead)  # the thread may have moved meanwhile
         yield from move(ctx, arm, p + [0.0, 0.0, GRASP_HEIGHT], jaws_down(yaw), 0.35)
         yield from hold(ctx, CLOSE_TIME / ctx.time_scale, grip={arm: True})
         ctx.notes[f"grasp_yaw_{arm}"] = yaw
-        ctx.notes[f"grasp_pair_{arm}"] = float(pair)
 
     return phase
 
