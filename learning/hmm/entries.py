@@ -44,6 +44,7 @@ crossings (which stay within a skill), so one `ForwardFilter` advances them all.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -51,6 +52,7 @@ import scipy.sparse as sp
 
 from learning.hmm.composite import END_WHILE_MOVING, EmissionTable
 from learning.hmm.exceptions import HMMError
+from learning.hmm.forward import logsumexp
 from learning.hmm.words import REST, Run
 
 if TYPE_CHECKING:
@@ -141,16 +143,15 @@ class EntryBank:
         stacked model (with the end probabilities when `finished`): the mass in the states of
         the skill's entries over their number, each entry's start summing to 1."""
         la = log_alpha + self.log_end if finished else log_alpha
-        out = {}
-        for k, states in self.skill_states.items():
-            v = la[states]
-            top = float(np.max(v))
-            if not np.isfinite(top):
-                out[k] = float("-inf")
-                continue
-            n_entries = self.skills.count(k)
-            out[k] = top + float(np.log(np.sum(np.exp(v - top)))) - float(np.log(n_entries))
-        return out
+        return {
+            k: logsumexp(la[states]) - self._log_entries[k]
+            for k, states in self.skill_states.items()
+        }
+
+    @cached_property
+    def _log_entries(self) -> dict[str, float]:
+        """Skill -> log of its number of entries (each entry's start sums to 1)."""
+        return {k: float(np.log(self.skills.count(k))) for k in self.skill_states}
 
 
 @dataclass(frozen=True)
@@ -313,10 +314,10 @@ def _cross(chains: list[tuple[str, int, _Chain]]) -> list[tuple[int, int, float]
     out = []
     for c, (skill, base, ch) in enumerate(chains):
         for last, j, p, nxt in ch.exits:
-            key = (skill, ch.units[j][1], ch.units[j + 1][1])
-            targets = [state for other, state in after.get(key, []) if other != c]
             if p <= 0:
                 continue
+            key = (skill, ch.units[j][1], ch.units[j + 1][1])
+            targets = [state for other, state in after.get(key, []) if other != c]
             if not targets:
                 out.append((base + last, base + nxt, p))
                 continue
