@@ -35,6 +35,7 @@ STREAM_HZ = 45.0  # scene frames sent per second (the bar is 30)
 PANEL_HZ = 5.0  # readout and plot refreshes per second
 NOTICE_EVERY_S = 2.0  # at most one notification per arm and kind of problem in this time
 COMMAND_TIMEOUT_S = 5.0
+VISER_WAKE_RACE = "deque mutated during iteration"  # what viser's buffer raises (`_stream`)
 
 
 class WorkcellApp:
@@ -69,6 +70,7 @@ class WorkcellApp:
         )
         self.stream_hz = stream_hz
         self.frames_sent = 0
+        self.draw_races = 0  # frames whose drawing raised viser's wake-up race (`_stream`)
         self._configure_scene()
         wc = self.loop.workcell
         self.drawer = SceneDrawer(self.server.scene, wc.model, wc.data, self.loop.layout)
@@ -270,17 +272,39 @@ class WorkcellApp:
             if frame is None or frame is last:
                 continue
             last = frame
-            with self.server.atomic():
-                self.drawer.draw(frame)
-            self.frames_sent += 1
-            self.panels.add_force_sample(frame)
-            self._report_problems(frame)
-            if now >= next_panel:
+            panels_due = now >= next_panel
+            if panels_due:
                 next_panel = now + 1.0 / PANEL_HZ
-                if self.loop.recorder.active != self._shown_recording:
-                    self._refresh_roles()
-                holder = self.seat.holder
-                self.panels.show(frame, "nobody" if holder is None else f"page {holder}")
+            try:
+                self._send(frame, panels_due)
+            except RuntimeError as error:
+                if VISER_WAKE_RACE not in str(error):
+                    raise
+                # viser (1.1.1) pulses the asyncio.Event of its message buffer from the
+                # calling thread as well as through call_soon_threadsafe; when that races the
+                # event loop's own iteration of the Event's waiters, `set` raises after the
+                # message was buffered. Only that wake-up is lost (the next message's wakes
+                # the loop; `atomic` ends in a `finally`), so drawing goes on with the next
+                # frame, which sets every pose again, and the panels are shown then if they
+                # were due. Unhandled, it ended this thread (seen in CI with a bench on the
+                # other core), and a page opened later never saw the recorder's state.
+                self.draw_races += 1
+                if panels_due:
+                    next_panel = now
+
+    def _send(self, frame: Any, panels_due: bool) -> None:
+        """One frame to the pages: the scene, the force plot and notices, and (when due) the
+        shared panels and the Record/Stop buttons."""
+        with self.server.atomic():
+            self.drawer.draw(frame)
+        self.frames_sent += 1
+        self.panels.add_force_sample(frame)
+        self._report_problems(frame)
+        if panels_due:
+            if self.loop.recorder.active != self._shown_recording:
+                self._refresh_roles()
+            holder = self.seat.holder
+            self.panels.show(frame, "nobody" if holder is None else f"page {holder}")
 
     def _report_problems(self, frame: Any) -> None:
         holder = self.seat.holder
