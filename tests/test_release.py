@@ -6,14 +6,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from workcell.demo import run_demo
 from workcell.knot_check import close_through_pad, knot_determinant
 from workcell.recording import load_recording
-from workcell.replay import recorded_workcell
+from workcell.replay import recorded_workcell, restore_state_row
 from workcell.thread_monitor import ThreadLayout
-from workcell.workcell import WORKCELL_CONTROLLER_WIDTH
 
 # knot1's first take: the knot is closed round the held tail when the release starts; rising
 # straight up, the instruments pulled it open (determinant 3 -> 1; docs/demonstrations.md)
@@ -24,11 +21,7 @@ def _determinant_at(path: Path, time_s: float) -> int:
     """The knot determinant of the thread in the recording's state row nearest `time_s` (s)."""
     rec = load_recording(path)
     workcell = recorded_workcell(rec)
-    states = rec.states
-    assert states is not None
-    i = int(np.argmin(np.abs(states.t - time_s)))
-    controller = states.field("controller")[i][:WORKCELL_CONTROLLER_WIDTH]
-    workcell.set_state(states.field("state")[i], controller)
+    restore_state_row(workcell, rec, time_s)
     return knot_determinant(close_through_pad(ThreadLayout.of(workcell).nodes(workcell)))
 
 

@@ -17,7 +17,7 @@ from workcell.recording import ChannelSpec, Recording
 from workcell.session import CONTROLLER_WIDTH, RowCollector, TeleopSession
 from workcell.teleop import TeleopSettings
 from workcell.thread_layout import ThreadPose
-from workcell.workcell import Workcell
+from workcell.workcell import WORKCELL_CONTROLLER_WIDTH, Workcell
 
 
 @dataclass(frozen=True)
@@ -64,6 +64,22 @@ def recorded_workcell(recording: Recording, scene_path: str | Path | None = None
     if pose is not None:
         workcell.lay_thread(ThreadPose(*(float(v) for v in pose)))
     return workcell
+
+
+def restore_state_row(workcell: Workcell, recording: Recording, time_s: float) -> float:
+    """Set `workcell` (from `recorded_workcell`) to the recording's `state` row nearest
+    `time_s` (s); returns that row's time, s.
+
+    Raises:
+        ReplayError: the recording has no `state` rows.
+    """
+    states = recording.states
+    if states is None or len(states.t) == 0:
+        raise ReplayError(f"{recording.path}: no `state` rows to restore the simulation from")
+    i = int(np.argmin(np.abs(states.t - time_s)))
+    controller = states.field("controller")[i][:WORKCELL_CONTROLLER_WIDTH]
+    workcell.set_state(states.field("state")[i], controller)
+    return float(states.t[i])
 
 
 def replay_recording(

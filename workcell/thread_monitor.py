@@ -128,6 +128,12 @@ def held_beads(beads: np.ndarray, jaw: JawFrame, radius: float) -> np.ndarray:
     return np.flatnonzero(between & (p[:, 2] > 0.0) & (p[:, 2] < JAW_LENGTH))
 
 
+def beads_between_jaws(workcell: Workcell, arm: str, layout: ThreadLayout) -> list[int]:
+    """Indices (1..N) of the beads between `arm`'s jaws now, open or closed (`held_beads`)."""
+    beads = layout.nodes(workcell)[1:]
+    return [int(b) + 1 for b in held_beads(beads, jaw_frames(workcell, arm)[0], layout.radius)]
+
+
 def winding_axis(workcell: Workcell, arm: str) -> tuple[np.ndarray, np.ndarray]:
     """Jaw pivot (3,) m and jaw direction (3,) unit, world frame, of `arm`."""
     pos, quat = workcell.tip_pose(arm)

@@ -16,15 +16,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
 from workcell.exact import dot
 from workcell.exceptions import InputError
 from workcell.knot_check import thread_is_knotted, threaded_determinant
 from workcell.recording import Recording
-from workcell.replay import recorded_workcell
-from workcell.thread_monitor import ThreadLayout, held_beads, jaw_frames, winding_axis
-from workcell.workcell import WORKCELL_CONTROLLER_WIDTH
+from workcell.replay import recorded_workcell, restore_state_row
+from workcell.thread_monitor import ThreadLayout, beads_between_jaws, winding_axis
 
 # The steps of `workcell.tasks.knot_phases` from the tail grasp on, in the order they run.
 TIE_STEPS = (
@@ -78,31 +75,22 @@ def read_tie_stages(
     Raises:
         InputError: the recording has no step labels of a tie, or no state rows.
     """
-    name = recording.path or "recording"
     labels = recording.metadata.labels or {}
     ends: dict[str, float] = {}
     for step in labels.get("steps", []):
         if step["name"] in steps:
             ends[step["name"]] = float(step["end_s"])  # the last instance wins
     if not ends:
-        raise InputError(f"{name}: no step labels of a tie ({', '.join(steps)})")
-    states = recording.states
-    if states is None or len(states.t) == 0:
-        raise InputError(f"{name}: no `states` rows to restore the simulation from")
+        raise InputError(f"{recording.path}: no step labels of a tie ({', '.join(steps)})")
+    if recording.states is None or len(recording.states.t) == 0:
+        raise InputError(f"{recording.path}: no `states` rows to restore the simulation from")
     workcell = recorded_workcell(recording)
     layout = ThreadLayout.of(workcell)
-    state, controller = states.field("state"), states.field("controller")
     readings = []
     for step in (s for s in steps if s in ends):
-        i = int(np.argmin(np.abs(states.t - ends[step])))
-        workcell.set_state(state[i], controller[i][:WORKCELL_CONTROLLER_WIDTH])
+        time_s = restore_state_row(workcell, recording, ends[step])
         nodes = layout.nodes(workcell)
-
-        def between(arm: str) -> tuple[int, ...]:
-            upper = jaw_frames(workcell, arm)[0]
-            return tuple(int(b) + 1 for b in held_beads(nodes[1:], upper, layout.radius))
-
-        wound_beads = between(wound)
+        wound_beads = tuple(beads_between_jaws(workcell, wound, layout))
         pivot, axis = winding_axis(workcell, wound)
         determinant, depth = 0, None
         if wound_beads:
@@ -112,11 +100,11 @@ def read_tie_stages(
         readings.append(
             StageReading(
                 step=step,
-                time_s=float(states.t[i]),
+                time_s=time_s,
                 threaded_determinant=determinant,
                 wound_beads=wound_beads,
                 tail_depth_m=depth,
-                holder_beads=between(holder),
+                holder_beads=tuple(beads_between_jaws(workcell, holder, layout)),
                 knotted=thread_is_knotted(nodes),
             )
         )

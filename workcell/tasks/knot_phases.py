@@ -54,8 +54,7 @@ from workcell.tasks.operator import Phase, TaskContext
 from workcell.thread_monitor import (
     JAW_LENGTH,
     JAW_PIVOT,
-    held_beads,
-    jaw_frames,
+    beads_between_jaws,
     jaw_winding,
     winding_axis,
 )
@@ -196,9 +195,7 @@ def loop_beads(ctx: TaskContext, arm: str) -> np.ndarray:
 
 def _held(ctx: TaskContext, arm: str) -> list[int]:
     """Indices (1..N) of the beads between `arm`'s jaws."""
-    beads = ctx.layout.nodes(ctx.workcell)[1:]
-    jaw = jaw_frames(ctx.workcell, arm)[0]
-    return [int(b) + 1 for b in held_beads(beads, jaw, ctx.layout.radius)]
+    return beads_between_jaws(ctx.workcell, arm, ctx.layout)
 
 
 def _holds(ctx: TaskContext, arm: str) -> bool:
