@@ -95,7 +95,10 @@ FORK_TILTS = (0.0, 0.35, 0.7, 1.0)  # rad below level, tried in turn if the fork
 STRIP = 0.018  # m the wound arm backs out through the fork (loops start up to 12 mm up its jaws)
 STRIP_STEP = 0.003  # m further, each time the loops are still on the jaws after backing out
 STRIP_MORE = 4  # such steps at most
-STRIPPED_TURNS = 0.5  # turns around the jaws below which the loops are off them
+STRIPPED_TURNS = 0.5  # turns around the jaws below which the loops are off them. Once the jaws
+#   hold the tail this misreads a single loop (0.07 turns with the loop on them); a count of the
+#   loop's beads around the jaws instead tied no more (docs/demonstrations.md, "What the strip
+#   does to a single loop")
 STRIP_TRIES = 2  # forks and strips of a single loop: one that rode up with the jaws (STRIPPED_TURNS
 #   or more still on them) is pressed back on the pad with them and stripped again (knot1 seed
 #   2 ties). Not a coil: the tail threaded through it still counts as wound after a good strip,
